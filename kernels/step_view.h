@@ -1,0 +1,100 @@
+// StepView: one preprocessed time step as the ray code sees it (DESIGN.md decision 2).
+// Trivially copyable structs of spans and counts, identical on host and device; the owners
+// (core/host_step.h on the host, device buffers in the CUDA backend) live outside kernels/.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <type_traits>
+
+#include "core/hostdev.h"
+#include "core/math.h"
+#include "core/span.h"
+
+namespace hv {
+
+// A tetrahedron's vertex ids. Positive orientation: dot(cross(v1-v0, v2-v0), v3-v0) > 0.
+struct Tet {
+  int32_t v[4];
+};
+static_assert(sizeof(Tet) == 16);
+
+// The tetrahedron across each face; face i is opposite vertex i; -1 on the block boundary.
+// Connectivity is per block: a neighbour is never in another block (decision 5).
+struct TetNeighbors {
+  int32_t n[4];
+};
+static_assert(sizeof(TetNeighbors) == 16);
+
+// A boundary face of the near-body grid, counter-clockwise seen from outside (its normal
+// (v1-v0)x(v2-v0) points out of the mesh), with the tetrahedron it belongs to.
+struct BoundaryTriangle {
+  int32_t v[3];
+  int32_t tet;
+};
+static_assert(sizeof(BoundaryTriangle) == 16);
+
+// Hybrid KD-tree node, 12 bytes as in the paper (decision 7). Layout (offset, size):
+//   0  4  split            split plane position (world units); unused in leaves
+//   4  4  axis_and_patch   bits 0-1 split axis 0..2, 3 = leaf; bits 2-31 the AMR patch id
+//   8  4  child_or_tet     inner: index of the left child (the right child follows it);
+//                          leaf: a tetrahedron inside the leaf to start cell location, or -1
+// The tree is one array with the root at index 0.
+struct KdNode {
+  float split;
+  uint32_t axis_and_patch;
+  int32_t child_or_tet;
+
+  static constexpr uint32_t kLeaf = 3;
+  static constexpr uint32_t kNoPatch = (1u << 30) - 1;
+
+  HV_HOST_DEVICE constexpr uint32_t axis() const { return axis_and_patch & 3u; }
+  HV_HOST_DEVICE constexpr bool is_leaf() const { return axis() == kLeaf; }
+  HV_HOST_DEVICE constexpr uint32_t patch_id() const { return axis_and_patch >> 2; }
+  HV_HOST_DEVICE static constexpr uint32_t pack(uint32_t axis, uint32_t patch) {
+    return (patch << 2) | (axis & 3u);
+  }
+};
+static_assert(sizeof(KdNode) == 12);
+static_assert(offsetof(KdNode, split) == 0);
+static_assert(offsetof(KdNode, axis_and_patch) == 4);
+static_assert(offsetof(KdNode, child_or_tet) == 8);
+
+// One AMR patch as a grid of samples, ghost layers included. Sample (i, j, k) lies at
+// origin + (i, j, k) * spacing and is amr_values[offset + i + dims[0] * (j + dims[1] * k)].
+// `bounds` is the world box of the patch's own cells (what the KD-tree leaf points at).
+struct AmrPatchView {
+  Vec3f origin;
+  Vec3f spacing;
+  Box3f bounds;
+  int32_t dims[3];
+  int32_t level;
+  uint64_t offset;
+};
+static_assert(std::is_trivially_copyable_v<AmrPatchView>);
+
+struct StepView {
+  // Near-body grid: all blocks' tetrahedra in one list, vertices in world coordinates.
+  Span<const Vec3f> vertices;
+  Span<const Tet> tets;
+  Span<const TetNeighbors> neighbors;
+  Span<const int32_t> tet_block;  // block id per tetrahedron
+  Span<const float> vertex_values;
+  Span<const Vec3f> vertex_gradients;  // empty when shading is off
+  Span<const BoundaryTriangle> boundary;
+  // Off-body grid.
+  Span<const AmrPatchView> patches;
+  Span<const float> amr_values;
+  Span<const KdNode> kd_nodes;
+  // Whole step.
+  Box3f domain;
+  float value_min = 0.0f;  // range of the rendered field over the step (finite values)
+  float value_max = 0.0f;
+  int32_t block_count = 0;
+
+  HV_HOST_DEVICE bool has_near_body() const { return !tets.empty(); }
+  HV_HOST_DEVICE bool has_amr() const { return !patches.empty(); }
+};
+static_assert(std::is_trivially_copyable_v<StepView>);
+
+}  // namespace hv

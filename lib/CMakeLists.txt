@@ -1,0 +1,33 @@
+# One static library per directory; the dependency chain runs
+# core <- mesh <- amr <- kdtree <- io <- stream <- render <- apps.
+
+hv_library(hv_core core
+  PUBLIC hv_kernels spdlog::spdlog fmt::fmt TBB::tbb CLI11::CLI11 Threads::Threads)
+target_include_directories(hv_core PUBLIC ${PROJECT_BINARY_DIR}/generated)
+
+hv_library(hv_mesh mesh PUBLIC hv_core)
+hv_library(hv_amr amr PUBLIC hv_mesh)
+hv_library(hv_kdtree kdtree PUBLIC hv_amr)
+
+hv_library(hv_io io
+  PUBLIC hv_kdtree nlohmann_json::nlohmann_json
+  PRIVATE ${VTK_LIBRARIES} zstd::libzstd_shared ${HV_XXHASH_LIB} OpenImageIO::OpenImageIO)
+if(TARGET hv_io AND NOT "${HV_XXHASH_INCLUDE}" STREQUAL "/usr/include")
+  target_include_directories(hv_io PRIVATE ${HV_XXHASH_INCLUDE})
+endif()
+
+hv_library(hv_stream stream PUBLIC hv_io)
+
+set(_render_deps hv_stream tomlplusplus::tomlplusplus)
+if(HV_HAVE_CUDA)
+  list(APPEND _render_deps hv_cuda)
+endif()
+hv_library(hv_render render PUBLIC ${_render_deps})
+if(HV_HAVE_CUDA)
+  get_target_property(_render_type hv_render TYPE)
+  if(_render_type STREQUAL "INTERFACE_LIBRARY")
+    target_compile_definitions(hv_render INTERFACE HV_WITH_CUDA=1)
+  else()
+    target_compile_definitions(hv_render PUBLIC HV_WITH_CUDA=1)
+  endif()
+endif()

@@ -1,0 +1,22 @@
+# Every tests/test_*.cpp is compiled into one Catch2 runner (one Catch main, built once);
+# CTest lists each TEST_CASE separately. GPU tests are tagged [cuda] and skip without a GPU.
+include(Catch)
+file(GLOB _test_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+add_library(hv_catch_main OBJECT catch_main.cpp)
+target_link_libraries(hv_catch_main PUBLIC Catch2::Catch2)
+add_executable(hv_tests ${_test_srcs} $<TARGET_OBJECTS:hv_catch_main>)
+target_link_libraries(hv_tests PRIVATE hv_render Catch2::Catch2 hv_warnings)
+target_compile_definitions(hv_tests PRIVATE
+  HV_TEST_BINARY_DIR="${PROJECT_BINARY_DIR}" HV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# TetGen is AGPL: linked into the tests only, never into the shipped tools.
+find_path(HV_TETGEN_INCLUDE tetgen.h)
+find_library(HV_TETGEN_LIB tet)
+if(HV_TETGEN_INCLUDE AND HV_TETGEN_LIB)
+  target_include_directories(hv_tests PRIVATE ${HV_TETGEN_INCLUDE})
+  target_link_libraries(hv_tests PRIVATE ${HV_TETGEN_LIB})
+  target_compile_definitions(hv_tests PRIVATE TETLIBRARY HV_HAVE_TETGEN=1)
+endif()
+add_dependencies(hv_tests hv-preprocess hv-render hv-inspect hv-synth)
+catch_discover_tests(hv_tests
+  WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
+  PROPERTIES ENVIRONMENT "HV_BIN_DIR=${PROJECT_BINARY_DIR}/bin")
