@@ -72,6 +72,17 @@ HV_HOST_DEVICE inline bool is_finite(const Vec3T<T>& v) {
   return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
 }
 
+// RGBA colour (or any 4-vector); premultiplied or straight is said where it is used.
+struct Vec4f {
+  float x = 0, y = 0, z = 0, w = 0;
+  constexpr Vec4f() = default;
+  HV_HOST_DEVICE constexpr Vec4f(float x_, float y_, float z_, float w_) : x(x_), y(y_), z(z_), w(w_) {}
+  HV_HOST_DEVICE constexpr Vec4f operator+(const Vec4f& o) const { return {x + o.x, y + o.y, z + o.z, w + o.w}; }
+  HV_HOST_DEVICE constexpr Vec4f operator-(const Vec4f& o) const { return {x - o.x, y - o.y, z - o.z, w - o.w}; }
+  HV_HOST_DEVICE constexpr Vec4f operator*(float s) const { return {x * s, y * s, z * s, w * s}; }
+  HV_HOST_DEVICE constexpr bool operator==(const Vec4f& o) const { return x == o.x && y == o.y && z == o.z && w == o.w; }
+};
+
 // Axis-aligned box; an empty box has lo > hi on some axis.
 template <typename T>
 struct Box3T {

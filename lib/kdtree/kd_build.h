@@ -1,0 +1,38 @@
+// Hybrid KD-tree (paper section 5, Algorithm 1; node layout in kernels/step_view.h).
+//  Stage 1 partitions the AMR domain into blocks of one resolution level: each leaf points at
+//  the finest patch there. Stage 2 subdivides the stage-1 leaves that overlap the near-body
+//  grid, by tetrahedron centroids, until fewer than `leaf_cells` remain; its leaves hold a start
+//  tetrahedron for cell location.
+// Stage 2 is stored apart so that a reader may load stage 1 alone (the multi-pass method):
+// combine_kd_stages() replaces each grafted stage-1 leaf by its subtree root and appends the
+// rest.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "core/math.h"
+#include "core/span.h"
+#include "kernels/step_view.h"
+#include "mesh/hybrid_step.h"
+
+namespace hv {
+
+struct KdStage1 {
+  std::vector<KdNode> nodes;  // a complete tree; leaves have child_or_tet = -1
+  Box3f domain;               // the root's box: the bounding box of level 0
+};
+KdStage1 build_kd_stage1(const AmrHierarchy& amr);
+
+struct KdStage2 {
+  std::vector<uint32_t> grafted_leaves;  // stage-1 leaf indices that stage 2 replaces
+  std::vector<KdNode> grafted_roots;     // the node replacing each (index-parallel)
+  std::vector<KdNode> nodes;             // appended after stage 1; child offsets are absolute
+};
+// `tets` index into `vertices` (all blocks concatenated, world coordinates).
+KdStage2 build_kd_stage2(const KdStage1& stage1, Span<const Vec3f> vertices, Span<const Tet> tets,
+                         int leaf_cells);
+
+std::vector<KdNode> combine_kd_stages(const KdStage1& stage1, const KdStage2& stage2);
+
+}  // namespace hv
