@@ -13,17 +13,17 @@ namespace hv {
 
 struct CameraView {
   Vec3f origin;
-  Vec3f forward;  // unit view direction
-  Vec3f right;    // world step per pixel to the right
-  Vec3f down;     // world step per pixel downwards, on the image plane at distance 1
-  Vec3f top_left; // direction (unnormalized) through the centre of pixel (0, 0)
+  Vec3f forward;   // unit view direction
+  Vec3f right;     // world step per pixel to the right
+  Vec3f down;      // world step per pixel downwards, on the image plane at distance 1
+  Vec3f top_left;  // direction (unnormalized) through the centre of pixel (0, 0)
   int32_t width = 0;
   int32_t height = 0;
 };
 
 // view_angle_deg is the vertical field of view, as VTK's and ParaView's cameras use it.
-inline CameraView make_camera_view(const Vec3f& position, const Vec3f& focal_point,
-                                   const Vec3f& up, float view_angle_deg, int width, int height) {
+inline CameraView make_camera_view(const Vec3f& position, const Vec3f& focal_point, const Vec3f& up,
+                                   float view_angle_deg, int width, int height) {
   CameraView cam;
   cam.origin = position;
   cam.width = width;

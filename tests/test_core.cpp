@@ -151,7 +151,10 @@ TEST_CASE("progress lines", "[core][progress]") {
   std::fclose(file);
 
   std::FILE* never = std::tmpfile();
-  { Progress progress("x", 2, ProgressMode::never, never); progress.advance(2); }
+  {
+    Progress progress("x", 2, ProgressMode::never, never);
+    progress.advance(2);
+  }
   CHECK(std::ftell(never) == 0);
   std::fclose(never);
   CHECK(parse_progress_mode("always") == ProgressMode::always);

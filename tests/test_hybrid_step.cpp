@@ -103,7 +103,8 @@ TEST_CASE("flipping a cell reverses its volume", "[mesh]") {
 
 TEST_CASE("gmsh-ordered prisms are inverted in VTK order", "[mesh]") {
   // gmsh's prism: bottom triangle counter-clockwise seen from the top.
-  const std::vector<Vec3d> gmsh = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 1}, {0, 1, 1}};
+  const std::vector<Vec3d> gmsh = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0},
+                                   {0, 0, 1}, {1, 0, 1}, {0, 1, 1}};
   CHECK(cell_signed_volume(CellType::wedge, gmsh.data()) == Approx(-0.5));
 }
 
@@ -135,7 +136,8 @@ TEST_CASE("validator names each defect", "[mesh][validate]") {
   SECTION("vertex index out of range") {
     HybridStep step = one_cell_step(hex);
     step.blocks[0].connectivity[3] = 99;
-    CHECK(mentions(validate(step), "block 0 'cell': 1 cells with a vertex index outside 0..7 (cells 0)"));
+    CHECK(mentions(validate(step),
+                   "block 0 'cell': 1 cells with a vertex index outside 0..7 (cells 0)"));
   }
   SECTION("inverted cells with count and ids") {
     HybridStep step = one_cell_step(hex);
@@ -160,7 +162,8 @@ TEST_CASE("validator names each defect", "[mesh][validate]") {
   SECTION("array length mismatch") {
     HybridStep step = one_cell_step(hex);
     step.blocks[0].arrays[1].values.push_back(4);
-    CHECK(mentions(validate(step), "cell array 'c' has 4 values (3 components), expected 1 tuples"));
+    CHECK(
+        mentions(validate(step), "cell array 'c' has 4 values (3 components), expected 1 tuples"));
   }
   SECTION("empty block") {
     HybridStep step = one_cell_step(hex);

@@ -4,12 +4,18 @@ namespace hv {
 
 const char* exit_code_name(ExitCode code) {
   switch (code) {
-    case ExitCode::ok: return "ok";
-    case ExitCode::runtime: return "runtime failure";
-    case ExitCode::usage: return "usage error";
-    case ExitCode::invalid_input: return "invalid input data";
-    case ExitCode::corrupt_store: return "corrupt store";
-    case ExitCode::partial: return "partial result";
+    case ExitCode::ok:
+      return "ok";
+    case ExitCode::runtime:
+      return "runtime failure";
+    case ExitCode::usage:
+      return "usage error";
+    case ExitCode::invalid_input:
+      return "invalid input data";
+    case ExitCode::corrupt_store:
+      return "corrupt store";
+    case ExitCode::partial:
+      return "partial result";
   }
   return "unknown";
 }

@@ -39,16 +39,17 @@ template <typename... Args>
   throw Error(code, fmt::format(format, std::forward<Args>(args)...));
 }
 
-[[noreturn]] void check_failed(const char* expr, const char* file, int line, const std::string& what);
+[[noreturn]] void check_failed(const char* expr, const char* file, int line,
+                               const std::string& what);
 
 }  // namespace hv
 
-#define HV_CHECK(expr)                                                   \
-  do {                                                                   \
-    if (!(expr)) ::hv::check_failed(#expr, __FILE__, __LINE__, {});      \
+#define HV_CHECK(expr)                                              \
+  do {                                                              \
+    if (!(expr)) ::hv::check_failed(#expr, __FILE__, __LINE__, {}); \
   } while (0)
-#define HV_CHECK_MSG(expr, ...)                                                         \
-  do {                                                                                  \
+#define HV_CHECK_MSG(expr, ...)                                                           \
+  do {                                                                                    \
     if (!(expr)) ::hv::check_failed(#expr, __FILE__, __LINE__, fmt::format(__VA_ARGS__)); \
   } while (0)
 #ifdef NDEBUG

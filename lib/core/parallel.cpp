@@ -15,8 +15,8 @@ int g_threads = 0;
 void set_thread_count(int threads) {
   g_control.reset();
   if (threads > 0) {
-    g_control = std::make_unique<tbb::global_control>(
-        tbb::global_control::max_allowed_parallelism, static_cast<size_t>(threads));
+    g_control = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                      static_cast<size_t>(threads));
   }
   g_threads = threads;
 }

@@ -88,7 +88,8 @@ ImageSize parse_image_size(const std::string& text) {
 uint64_t parse_byte_size(const std::string& text) {
   const std::string t = trim(text);
   size_t end = 0;
-  while (end < t.size() && (std::isdigit(static_cast<unsigned char>(t[end])) || t[end] == '.')) ++end;
+  while (end < t.size() && (std::isdigit(static_cast<unsigned char>(t[end])) || t[end] == '.'))
+    ++end;
   const std::string number = t.substr(0, end);
   std::string unit = trim(t.substr(end));
   std::transform(unit.begin(), unit.end(), unit.begin(),
@@ -96,18 +97,30 @@ uint64_t parse_byte_size(const std::string& text) {
   double value = 0;
   auto [ptr, ec] = std::from_chars(number.data(), number.data() + number.size(), value);
   if (number.empty() || ec != std::errc() || ptr != number.data() + number.size())
-    fail(ExitCode::usage, "byte size '{}': expected a number with an optional unit, as in 8GiB", text);
+    fail(ExitCode::usage, "byte size '{}': expected a number with an optional unit, as in 8GiB",
+         text);
   double scale = 1;
-  if (unit.empty() || unit == "b") scale = 1;
-  else if (unit == "k" || unit == "kb") scale = 1e3;
-  else if (unit == "m" || unit == "mb") scale = 1e6;
-  else if (unit == "g" || unit == "gb") scale = 1e9;
-  else if (unit == "t" || unit == "tb") scale = 1e12;
-  else if (unit == "kib") scale = 1024.0;
-  else if (unit == "mib") scale = 1024.0 * 1024;
-  else if (unit == "gib") scale = 1024.0 * 1024 * 1024;
-  else if (unit == "tib") scale = 1024.0 * 1024 * 1024 * 1024;
-  else fail(ExitCode::usage, "byte size '{}': unknown unit '{}' (use KiB, MiB, GiB, TiB, K, M, G, T)", text, unit);
+  if (unit.empty() || unit == "b")
+    scale = 1;
+  else if (unit == "k" || unit == "kb")
+    scale = 1e3;
+  else if (unit == "m" || unit == "mb")
+    scale = 1e6;
+  else if (unit == "g" || unit == "gb")
+    scale = 1e9;
+  else if (unit == "t" || unit == "tb")
+    scale = 1e12;
+  else if (unit == "kib")
+    scale = 1024.0;
+  else if (unit == "mib")
+    scale = 1024.0 * 1024;
+  else if (unit == "gib")
+    scale = 1024.0 * 1024 * 1024;
+  else if (unit == "tib")
+    scale = 1024.0 * 1024 * 1024 * 1024;
+  else
+    fail(ExitCode::usage, "byte size '{}': unknown unit '{}' (use KiB, MiB, GiB, TiB, K, M, G, T)",
+         text, unit);
   const double bytes = value * scale;
   if (!std::isfinite(bytes) || bytes >= 1.8e19)
     fail(ExitCode::usage, "byte size '{}' is too large", text);
@@ -118,7 +131,10 @@ std::string format_bytes(uint64_t bytes) {
   const char* units[] = {"B", "KiB", "MiB", "GiB", "TiB"};
   double value = static_cast<double>(bytes);
   int unit = 0;
-  while (value >= 1024.0 && unit < 4) { value /= 1024.0; ++unit; }
+  while (value >= 1024.0 && unit < 4) {
+    value /= 1024.0;
+    ++unit;
+  }
   if (unit == 0) return fmt::format("{} B", bytes);
   return fmt::format("{:.2f} {}", value, units[unit]);
 }

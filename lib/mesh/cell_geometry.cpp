@@ -20,15 +20,20 @@ double cell_signed_volume(CellType type, const Vec3d* nodes) {
     const int* n = faces.nodes[f];
     // Outward face (a, b, c): the tetrahedron (a, b, c, centroid) is negative, so subtract.
     volume -= tet_signed_volume(nodes[n[0]], nodes[n[1]], nodes[n[2]], centroid);
-    if (faces.size[f] == 4) volume -= tet_signed_volume(nodes[n[0]], nodes[n[2]], nodes[n[3]], centroid);
+    if (faces.size[f] == 4)
+      volume -= tet_signed_volume(nodes[n[0]], nodes[n[2]], nodes[n[3]], centroid);
   }
   return volume;
 }
 
 void flip_cell_orientation(CellType type, int32_t* ids) {
   switch (type) {
-    case CellType::tetra: std::swap(ids[1], ids[2]); break;
-    case CellType::pyramid: std::swap(ids[1], ids[3]); break;
+    case CellType::tetra:
+      std::swap(ids[1], ids[2]);
+      break;
+    case CellType::pyramid:
+      std::swap(ids[1], ids[3]);
+      break;
     case CellType::wedge:
       std::swap(ids[1], ids[2]);
       std::swap(ids[4], ids[5]);

@@ -23,7 +23,9 @@ struct GradientStats {
   uint64_t fallbacks = 0;  // vertices whose gradient fell back to zero / the mean of neighbours
 };
 
-std::vector<Vec3f> vertex_gradients(const std::vector<Vec3d>& points, const VertexAdjacency& adjacency,
-                                    const std::vector<float>& values, GradientStats* stats = nullptr);
+std::vector<Vec3f> vertex_gradients(const std::vector<Vec3d>& points,
+                                    const VertexAdjacency& adjacency,
+                                    const std::vector<float>& values,
+                                    GradientStats* stats = nullptr);
 
 }  // namespace hv

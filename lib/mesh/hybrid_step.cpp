@@ -40,7 +40,9 @@ IndexBox IndexBox::intersect(const IndexBox& o) const {
   return r;
 }
 
-static int32_t floor_div(int32_t a, int32_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
+static int32_t floor_div(int32_t a, int32_t b) {
+  return a >= 0 ? a / b : -((-a + b - 1) / b);
+}
 
 IndexBox IndexBox::coarsened(int ratio) const {
   IndexBox r;
@@ -108,7 +110,9 @@ namespace {
 
 constexpr int kFirstIds = 5;  // how many element ids a message lists
 
-std::string prefix(const std::string& source) { return source.empty() ? "" : source + ": "; }
+std::string prefix(const std::string& source) {
+  return source.empty() ? "" : source + ": ";
+}
 
 // Collects ids of elements with the same defect and reports them as one message.
 struct IdList {
@@ -125,16 +129,16 @@ struct IdList {
   }
 };
 
-void check_arrays(const std::vector<DataArray>& arrays, uint64_t point_tuples,
-                  uint64_t cell_tuples, const std::string& where,
-                  std::vector<std::string>& problems) {
+void check_arrays(const std::vector<DataArray>& arrays, uint64_t point_tuples, uint64_t cell_tuples,
+                  const std::string& where, std::vector<std::string>& problems) {
   std::unordered_set<std::string> names;
   for (const DataArray& a : arrays) {
     if (a.name.empty()) problems.push_back(fmt::format("{}: an array has no name", where));
     if (!names.insert(a.name + association_name(a.association)).second)
       problems.push_back(fmt::format("{}: array '{}' appears twice", where, a.name));
     if (a.components < 1) {
-      problems.push_back(fmt::format("{}: array '{}' has {} components", where, a.name, a.components));
+      problems.push_back(
+          fmt::format("{}: array '{}' has {} components", where, a.name, a.components));
       continue;
     }
     const uint64_t expected = a.association == Association::point ? point_tuples : cell_tuples;
@@ -158,11 +162,13 @@ void validate_block(const NearBodyBlock& block, size_t block_index, const std::s
   const uint64_t point_count = block.points.size();
   const uint64_t cell_count = block.cell_count();
   if (cell_count == 0 || point_count == 0) {
-    problems.push_back(fmt::format("{}: empty block ({} points, {} cells)", where, point_count, cell_count));
+    problems.push_back(
+        fmt::format("{}: empty block ({} points, {} cells)", where, point_count, cell_count));
     return;
   }
   if (point_count > static_cast<uint64_t>(INT32_MAX))
-    problems.push_back(fmt::format("{}: {} points exceed the 32-bit index range", where, point_count));
+    problems.push_back(
+        fmt::format("{}: {} points exceed the 32-bit index range", where, point_count));
   IdList bad_points;
   for (uint64_t i = 0; i < point_count; ++i)
     if (!is_finite(block.points[i])) bad_points.add(i);
@@ -171,8 +177,9 @@ void validate_block(const NearBodyBlock& block, size_t block_index, const std::s
                                    bad_points.count, bad_points.text()));
   if (block.cell_offsets.size() != cell_count + 1 || block.cell_offsets.front() != 0 ||
       block.cell_offsets.back() != static_cast<int64_t>(block.connectivity.size())) {
-    problems.push_back(fmt::format("{}: cell offsets ({}) do not match {} cells and {} connectivity entries",
-                                   where, block.cell_offsets.size(), cell_count, block.connectivity.size()));
+    problems.push_back(
+        fmt::format("{}: cell offsets ({}) do not match {} cells and {} connectivity entries",
+                    where, block.cell_offsets.size(), cell_count, block.connectivity.size()));
     return;
   }
   IdList unsupported, wrong_size, out_of_range, inverted, degenerate;
@@ -209,19 +216,24 @@ void validate_block(const NearBodyBlock& block, size_t block_index, const std::s
     for (int k = 0; k < size; ++k) box.extend(nodes[k]);
     const Vec3d ext = box.size();
     const double scale = std::max({ext.x, ext.y, ext.z});
-    if (!(std::abs(volume) > 1e-12 * scale * scale * scale)) degenerate.add(c);
-    else if (volume < 0) inverted.add(c);
+    if (!(std::abs(volume) > 1e-12 * scale * scale * scale))
+      degenerate.add(c);
+    else if (volume < 0)
+      inverted.add(c);
   }
   if (unsupported.count > 0)
-    problems.push_back(fmt::format("{}: {} cells of unsupported type (first: '{}', VTK id {}; cells {})",
-                                   where, unsupported.count, vtk_cell_type_name(first_unsupported_type),
-                                   first_unsupported_type, unsupported.text()));
+    problems.push_back(
+        fmt::format("{}: {} cells of unsupported type (first: '{}', VTK id {}; cells {})", where,
+                    unsupported.count, vtk_cell_type_name(first_unsupported_type),
+                    first_unsupported_type, unsupported.text()));
   if (wrong_size.count > 0)
-    problems.push_back(fmt::format("{}: {} cells with the wrong number of nodes for their type (cells {})",
-                                   where, wrong_size.count, wrong_size.text()));
+    problems.push_back(
+        fmt::format("{}: {} cells with the wrong number of nodes for their type (cells {})", where,
+                    wrong_size.count, wrong_size.text()));
   if (out_of_range.count > 0)
-    problems.push_back(fmt::format("{}: {} cells with a vertex index outside 0..{} (cells {})", where,
-                                   out_of_range.count, point_count - 1, out_of_range.text()));
+    problems.push_back(fmt::format("{}: {} cells with a vertex index outside 0..{} (cells {})",
+                                   where, out_of_range.count, point_count - 1,
+                                   out_of_range.text()));
   if (inverted.count > 0)
     problems.push_back(fmt::format("{}: {} inverted cells (negative volume; cells {})", where,
                                    inverted.count, inverted.text()));
@@ -231,26 +243,29 @@ void validate_block(const NearBodyBlock& block, size_t block_index, const std::s
   check_arrays(block.arrays, point_count, cell_count, where, problems);
 }
 
-void validate_amr(const AmrHierarchy& amr, const std::string& pre, std::vector<std::string>& problems) {
+void validate_amr(const AmrHierarchy& amr, const std::string& pre,
+                  std::vector<std::string>& problems) {
   const std::string where = pre + "AMR";
   if (!(amr.spacing.x > 0 && amr.spacing.y > 0 && amr.spacing.z > 0) || !is_finite(amr.spacing) ||
       !is_finite(amr.origin)) {
-    problems.push_back(fmt::format("{}: level-0 spacing ({}, {}, {}) must be positive and finite, "
-                                   "origin finite",
-                                   where, amr.spacing.x, amr.spacing.y, amr.spacing.z));
+    problems.push_back(
+        fmt::format("{}: level-0 spacing ({}, {}, {}) must be positive and finite, "
+                    "origin finite",
+                    where, amr.spacing.x, amr.spacing.y, amr.spacing.z));
     return;
   }
   const int32_t levels = amr.level_count();
   bool has_level0 = false;
   for (const AmrPatch& p : amr.patches) has_level0 |= p.level == 0;
-  if (!has_level0) problems.push_back(fmt::format("{}: no patch on level 0 (empty hierarchy)", where));
+  if (!has_level0)
+    problems.push_back(fmt::format("{}: no patch on level 0 (empty hierarchy)", where));
   if (static_cast<int32_t>(amr.refinement_ratios.size()) < levels - 1)
     problems.push_back(fmt::format("{}: {} levels but only {} refinement ratios", where, levels,
                                    amr.refinement_ratios.size()));
   for (size_t l = 0; l < amr.refinement_ratios.size(); ++l)
     if (amr.refinement_ratios[l] < 2)
-      problems.push_back(fmt::format("{}: refinement ratio {} of level {} must be at least 2", where,
-                                     amr.refinement_ratios[l], l));
+      problems.push_back(fmt::format("{}: refinement ratio {} of level {} must be at least 2",
+                                     where, amr.refinement_ratios[l], l));
   std::vector<std::vector<size_t>> by_level(static_cast<size_t>(std::max(levels, 0)));
   for (size_t i = 0; i < amr.patches.size(); ++i) {
     const AmrPatch& p = amr.patches[i];
@@ -270,10 +285,10 @@ void validate_amr(const AmrHierarchy& amr, const std::string& pre, std::vector<s
       for (int a = 0; a < 3 && aligned; ++a)
         aligned = (p.box.lo[a] % r == 0) && ((p.box.hi[a] + 1) % r == 0);
       if (!aligned)
-        problems.push_back(fmt::format("{}: box [{},{},{}]-[{},{},{}] is not aligned to the "
-                                       "refinement ratio {}",
-                                       pw, p.box.lo[0], p.box.lo[1], p.box.lo[2], p.box.hi[0],
-                                       p.box.hi[1], p.box.hi[2], r));
+        problems.push_back(fmt::format(
+            "{}: box [{},{},{}]-[{},{},{}] is not aligned to the "
+            "refinement ratio {}",
+            pw, p.box.lo[0], p.box.lo[1], p.box.lo[2], p.box.hi[0], p.box.hi[1], p.box.hi[2], r));
     }
     check_arrays(p.arrays, static_cast<uint64_t>(p.expected_tuples(Association::point)),
                  static_cast<uint64_t>(p.expected_tuples(Association::cell)), pw, problems);
@@ -295,9 +310,10 @@ void validate_amr(const AmrHierarchy& amr, const std::string& pre, std::vector<s
       for (size_t parent : by_level[level - 1])
         covered += parent_box.intersect(amr.patches[parent].box).cell_count();
       if (covered < parent_box.cell_count())
-        problems.push_back(fmt::format("{} patch {} (level {}): lies outside level {} ({} of {} "
-                                       "parent cells covered)",
-                                       where, id, level, level - 1, covered, parent_box.cell_count()));
+        problems.push_back(
+            fmt::format("{} patch {} (level {}): lies outside level {} ({} of {} "
+                        "parent cells covered)",
+                        where, id, level, level - 1, covered, parent_box.cell_count()));
     }
   }
 }
@@ -316,7 +332,8 @@ std::vector<std::string> validate(const HybridStep& step, const std::string& sou
   for (size_t b = 0; b < step.blocks.size(); ++b) {
     validate_block(step.blocks[b], b, pre, problems);
     if (!step.blocks[b].name.empty() && !names.insert(step.blocks[b].name).second)
-      problems.push_back(fmt::format("{}block {}: name '{}' is used twice", pre, b, step.blocks[b].name));
+      problems.push_back(
+          fmt::format("{}block {}: name '{}' is used twice", pre, b, step.blocks[b].name));
   }
   if (!step.amr.empty()) validate_amr(step.amr, pre, problems);
   return problems;
@@ -329,7 +346,8 @@ void require_valid(const HybridStep& step, const std::string& source) {
   std::string message = fmt::format("invalid hybrid grid ({} problem{}):", problems.size(),
                                     problems.size() == 1 ? "" : "s");
   for (size_t i = 0; i < problems.size() && i < kShown; ++i) message += "\n  " + problems[i];
-  if (problems.size() > kShown) message += fmt::format("\n  ... and {} more", problems.size() - kShown);
+  if (problems.size() > kShown)
+    message += fmt::format("\n  ... and {} more", problems.size() - kShown);
   throw Error(ExitCode::invalid_input, message);
 }
 

@@ -40,13 +40,15 @@ struct NearBodyBlock {
   std::vector<uint8_t> cell_types;    // VTK type ids
   std::vector<int64_t> cell_offsets;  // cell c uses connectivity[offsets[c] .. offsets[c+1])
   std::vector<int32_t> connectivity;
-  std::vector<DataArray> arrays;      // point and cell arrays
+  std::vector<DataArray> arrays;  // point and cell arrays
 
   NearBodyBlock() : cell_offsets{0} {}
   uint64_t cell_count() const { return cell_types.size(); }
   void add_cell(CellType type, std::initializer_list<int32_t> ids);
   void add_cell(uint8_t vtk_type, const int32_t* ids, int count);
-  const int32_t* cell_nodes(uint64_t cell) const { return connectivity.data() + cell_offsets[cell]; }
+  const int32_t* cell_nodes(uint64_t cell) const {
+    return connectivity.data() + cell_offsets[cell];
+  }
   int cell_size(uint64_t cell) const {
     return static_cast<int>(cell_offsets[cell + 1] - cell_offsets[cell]);
   }
@@ -81,13 +83,13 @@ struct AmrPatch {
 };
 
 struct AmrHierarchy {
-  Vec3d origin;                         // world position of index (0,0,0)'s corner, level 0
-  Vec3d spacing{1, 1, 1};               // level-0 cell size
+  Vec3d origin;                            // world position of index (0,0,0)'s corner, level 0
+  Vec3d spacing{1, 1, 1};                  // level-0 cell size
   std::vector<int32_t> refinement_ratios;  // [l]: ratio between level l and l + 1
   std::vector<AmrPatch> patches;
 
   bool empty() const { return patches.empty(); }
-  int32_t level_count() const;            // 1 + the highest level any patch uses
+  int32_t level_count() const;                  // 1 + the highest level any patch uses
   int32_t ratio_to_level(int32_t level) const;  // product of ratios below `level`
   Vec3d level_spacing(int32_t level) const;
   Box3d patch_bounds(const AmrPatch& patch) const;

@@ -14,8 +14,8 @@
 namespace hv {
 
 struct TetBlock {
-  std::vector<Vec3d> points;          // the block's points, then one Steiner point per hex that needs one
-  std::vector<Tet> tets;              // positive orientation
+  std::vector<Vec3d> points;  // the block's points, then one Steiner point per hex that needs one
+  std::vector<Tet> tets;      // positive orientation
   std::vector<int32_t> tet_cell;      // source cell of each tetrahedron
   std::vector<int32_t> steiner_cell;  // for each appended point, the hexahedron whose centre it is
   uint64_t source_point_count = 0;    // points before the Steiner points
