@@ -1,8 +1,15 @@
-# Benchmark drivers: each bench/*.cpp becomes bench_<name> (built, never run by scripts/test).
+# Benchmark drivers: each bench/*.cpp (and, with CUDA, bench/*.cu) becomes bench_<name>;
+# built, never run by scripts/test. Results go into bench/NOTES.md.
 file(GLOB _bench_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+if(HV_HAVE_CUDA)
+  file(GLOB _bench_cu CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cu)
+  list(APPEND _bench_srcs ${_bench_cu})
+endif()
 foreach(src ${_bench_srcs})
   get_filename_component(name ${src} NAME_WE)
   add_executable(bench_${name} ${src})
   target_link_libraries(bench_${name} PRIVATE hv_render hv_warnings)
+  # Only what a driver uses is linked, so GPU drivers run on machines without VTK/OpenImageIO.
+  target_link_options(bench_${name} PRIVATE -Wl,--as-needed)
   set_target_properties(bench_${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 endforeach()

@@ -20,3 +20,17 @@ add_dependencies(hv_tests hv-preprocess hv-render hv-inspect hv-synth)
 catch_discover_tests(hv_tests
   WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
   PROPERTIES ENVIRONMENT "HV_BIN_DIR=${PROJECT_BINARY_DIR}/bin")
+
+# [cuda] tests: a runner of their own that links only what the GPU path needs (no VTK, no
+# OpenImageIO at run time), so it runs on a GPU machine without the Debian packages. Without a
+# GPU each test says so and passes; scripts/gpu-check runs them on a GPU machine.
+if(HV_HAVE_CUDA)
+  file(GLOB _cuda_test_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cuda/*.cpp
+       ${CMAKE_CURRENT_SOURCE_DIR}/cuda/*.cu)
+  add_executable(hv_cuda_tests ${_cuda_test_srcs} $<TARGET_OBJECTS:hv_catch_main>)
+  target_link_libraries(hv_cuda_tests PRIVATE hv_render Catch2::Catch2 hv_warnings)
+  target_link_options(hv_cuda_tests PRIVATE -Wl,--as-needed)
+  target_compile_options(hv_cuda_tests PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:--extended-lambda>)
+  set_target_properties(hv_cuda_tests PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+  catch_discover_tests(hv_cuda_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR} TEST_PREFIX "cuda: ")
+endif()

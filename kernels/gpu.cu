@@ -1,0 +1,40 @@
+// GPU discovery for the CUDA build (the build without CUDA uses lib/render/gpu_none.cpp).
+#include <cuda_runtime.h>
+
+#include "render/gpu.h"
+
+namespace hv {
+
+std::optional<GpuInfo> find_gpu(std::string* why_not) {
+  int count = 0;
+  const cudaError_t error = cudaGetDeviceCount(&count);
+  if (error != cudaSuccess || count == 0) {
+    if (why_not != nullptr)
+      *why_not = error != cudaSuccess ? std::string("no usable CUDA device: ") + cudaGetErrorString(error)
+                                      : std::string("no CUDA device found");
+    cudaGetLastError();  // clear the sticky error so later calls are not confused
+    return std::nullopt;
+  }
+  GpuInfo info;
+  cudaDeviceProp prop{};
+  if (cudaGetDeviceProperties(&prop, 0) != cudaSuccess || cudaSetDevice(0) != cudaSuccess) {
+    if (why_not != nullptr) *why_not = "the CUDA device could not be opened";
+    cudaGetLastError();
+    return std::nullopt;
+  }
+  info.device = 0;
+  info.name = prop.name;
+  info.compute_major = prop.major;
+  info.compute_minor = prop.minor;
+  info.multiprocessors = prop.multiProcessorCount;
+  size_t free_bytes = 0, total_bytes = 0;
+  if (cudaMemGetInfo(&free_bytes, &total_bytes) == cudaSuccess) {
+    info.free_bytes = free_bytes;
+    info.total_bytes = total_bytes;
+  }
+  return info;
+}
+
+bool built_with_cuda() { return true; }
+
+}  // namespace hv

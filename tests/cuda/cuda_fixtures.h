@@ -1,0 +1,23 @@
+// Test-only GPU launches (tests/cuda/cuda_fixtures.cu) of shared kernels/ functions.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "core/host_step.h"
+#include "core/math.h"
+#include "kernels/camera.h"
+
+namespace hv::test {
+
+struct RayClip {
+  Vec3f dir;
+  float t_near;
+  float t_far;
+  int32_t hit;
+};
+
+std::vector<RayClip> gpu_camera_rays(const CameraView& camera, const Box3f& box);
+std::vector<float> gpu_round_trip_values(const HostStep& host);
+
+}  // namespace hv::test
