@@ -1,0 +1,138 @@
+// Face connectivity and boundary triangles (DESIGN.md decision 5): symmetric neighbours, face i
+// opposite vertex i, the boundary closed and facing out, non-manifold faces rejected.
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include <catch2/catch.hpp>
+
+#include "core/error.h"
+#include "mesh/cell_geometry.h"
+#include "mesh/connectivity.h"
+#include "mesh/tetrahedralize.h"
+
+using namespace hv;
+
+namespace {
+
+// A structured n^3 block of hexahedra with shuffled point ids, tetrahedralized.
+TetBlock shuffled_cube_tets(int n, uint32_t seed) {
+  std::mt19937 rng(seed);
+  const int m = n + 1;
+  std::vector<int32_t> id(static_cast<size_t>(m * m * m));
+  for (size_t i = 0; i < id.size(); ++i) id[i] = static_cast<int32_t>(i);
+  std::shuffle(id.begin(), id.end(), rng);
+  NearBodyBlock block;
+  block.name = "cube";
+  block.points.resize(id.size());
+  auto at = [&](int i, int j, int k) { return id[static_cast<size_t>(i + m * (j + m * k))]; };
+  for (int k = 0; k <= n; ++k)
+    for (int j = 0; j <= n; ++j)
+      for (int i = 0; i <= n; ++i) block.points[static_cast<size_t>(at(i, j, k))] = Vec3d(i, j, k);
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i)
+        block.add_cell(CellType::hexahedron, {at(i, j, k), at(i + 1, j, k), at(i + 1, j + 1, k),
+                                              at(i, j + 1, k), at(i, j, k + 1), at(i + 1, j, k + 1),
+                                              at(i + 1, j + 1, k + 1), at(i, j + 1, k + 1)});
+  return tetrahedralize(block);
+}
+
+bool face_holds(const Tet& t, int face, int32_t v) {
+  for (int i = 0; i < 4; ++i)
+    if (i != face && t.v[i] == v) return true;
+  return false;
+}
+
+}  // namespace
+
+TEST_CASE("neighbours are symmetric and share the face opposite the vertex", "[connectivity]") {
+  const int n = 4;
+  const TetBlock mesh = shuffled_cube_tets(n, 5);
+  const auto neighbors = build_connectivity(mesh.tets, mesh.points.size(), "cube");
+  REQUIRE(neighbors.size() == mesh.tets.size());
+  size_t boundary_faces = 0;
+  for (size_t t = 0; t < mesh.tets.size(); ++t) {
+    const Tet& tet = mesh.tets[t];
+    for (int f = 0; f < 4; ++f) {
+      const int32_t u = neighbors[t].n[f];
+      if (u < 0) {
+        REQUIRE(u == -1);
+        ++boundary_faces;
+        continue;
+      }
+      REQUIRE(static_cast<size_t>(u) != t);
+      const Tet& other = mesh.tets[static_cast<size_t>(u)];
+      // u lists t across the same three vertices.
+      int back = -1;
+      for (int g = 0; g < 4; ++g)
+        if (neighbors[static_cast<size_t>(u)].n[g] == static_cast<int32_t>(t)) back = g;
+      REQUIRE(back >= 0);
+      for (int i = 0; i < 4; ++i) {
+        if (i == f) continue;
+        REQUIRE(face_holds(other, back, tet.v[i]));
+      }
+      // The vertex opposite the face is not in the neighbour.
+      REQUIRE(!face_holds(other, back, tet.v[f]));
+    }
+  }
+  // Each cube face is cut into 2 triangles: 6 sides * n^2 squares * 2.
+  REQUIRE(boundary_faces == static_cast<size_t>(6 * n * n * 2));
+
+  const auto boundary = boundary_triangles(mesh.tets, neighbors);
+  REQUIRE(boundary.size() == boundary_faces);
+  double area = 0.0;
+  for (const BoundaryTriangle& b : boundary) {
+    const Vec3d p0 = mesh.points[static_cast<size_t>(b.v[0])];
+    const Vec3d p1 = mesh.points[static_cast<size_t>(b.v[1])];
+    const Vec3d p2 = mesh.points[static_cast<size_t>(b.v[2])];
+    const Vec3d normal = cross(p1 - p0, p2 - p0);
+    area += 0.5 * length(normal);
+    // Outward: the normal points away from the tetrahedron's fourth vertex...
+    const Tet& tet = mesh.tets[static_cast<size_t>(b.tet)];
+    int32_t inner = -1;
+    for (int32_t v : tet.v)
+      if (v != b.v[0] && v != b.v[1] && v != b.v[2]) inner = v;
+    REQUIRE(inner >= 0);
+    REQUIRE(dot(normal, mesh.points[static_cast<size_t>(inner)] - p0) < 0.0);
+    // ...and out of the cube.
+    const Vec3d centre = (p0 + p1 + p2) / 3.0;
+    REQUIRE(dot(normal, centre - Vec3d(n / 2.0, n / 2.0, n / 2.0)) > 0.0);
+  }
+  REQUIRE(area == Approx(6.0 * n * n));
+}
+
+TEST_CASE("a lone tetrahedron is all boundary", "[connectivity]") {
+  const std::vector<Tet> tets = {{{0, 1, 2, 3}}};
+  const auto neighbors = build_connectivity(tets, 4, "one");
+  for (int f = 0; f < 4; ++f) REQUIRE(neighbors[0].n[f] == -1);
+  const auto boundary = boundary_triangles(tets, neighbors);
+  REQUIRE(boundary.size() == 4);
+  // Face i is opposite vertex i.
+  for (int f = 0; f < 4; ++f) {
+    REQUIRE(std::count(boundary[static_cast<size_t>(f)].v, boundary[static_cast<size_t>(f)].v + 3,
+                       f) == 0);
+    REQUIRE(boundary[static_cast<size_t>(f)].tet == 0);
+  }
+}
+
+TEST_CASE("a face shared by three tetrahedra is rejected, naming them", "[connectivity]") {
+  // Three tetrahedra on face (0, 1, 2): two below... one too many.
+  const std::vector<Tet> tets = {{{0, 1, 2, 3}}, {{0, 2, 1, 4}}, {{5, 6, 7, 8}}, {{0, 2, 1, 9}}};
+  try {
+    build_connectivity(tets, 10, "block 'fin'");
+    FAIL("expected an error");
+  } catch (const Error& e) {
+    REQUIRE(e.code() == ExitCode::invalid_input);
+    const std::string what = e.what();
+    INFO(what);
+    REQUIRE(what.find("block 'fin'") != std::string::npos);
+    REQUIRE(what.find("(0, 1, 2)") != std::string::npos);
+    REQUIRE(what.find("3 tetrahedra (0, 1, 3)") != std::string::npos);
+  }
+}
+
+TEST_CASE("tetrahedra with bad vertex ids are rejected", "[connectivity]") {
+  REQUIRE_THROWS_AS(build_connectivity({{{0, 1, 2, 7}}}, 4, "ids"), Error);
+  REQUIRE_THROWS_AS(build_connectivity({{{0, 1, 1, 3}}}, 4, "ids"), Error);
+}
