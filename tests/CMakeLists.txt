@@ -34,3 +34,6 @@ if(HV_HAVE_CUDA)
   set_target_properties(hv_cuda_tests PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
   catch_discover_tests(hv_cuda_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR} TEST_PREFIX "cuda: ")
 endif()
+
+# The import tests write their fixtures with VTK's own writers.
+target_link_libraries(hv_tests PRIVATE ${VTK_LIBRARIES})
