@@ -1,0 +1,58 @@
+// The scene's transfer function: colours (inline points or a ParaView colour map) and opacity
+// points over a scalar range, turned into the renderer's table of (linear r, g, b,
+// extinction per unit length) entries (render/renderer.h RenderSettings::transfer_function).
+//
+// Opacity is given as ParaView gives it: the opacity of a slab of constant value and
+// thickness `unit_distance` (ParaView's "Scalar Opacity Unit Distance"). The extinction is
+// then -ln(1 - opacity) / unit_distance, so the look does not change with the sampling rate.
+#pragma once
+
+#include <optional>
+#include <vector>
+
+#include "core/math.h"
+#include "render/colormap.h"
+
+namespace hv {
+
+struct ScalarRange {
+  float lo = 0.0f;
+  float hi = 1.0f;
+};
+
+struct TransferFunction {
+  // Colours with positions in [0, 1] over the range (a loaded ParaView map is rescaled from the
+  // span of its points onto [0, 1], as ParaView applies a preset), or in data units when
+  // `data_units` is set. The map's own opacity points are used when `opacity` is empty.
+  ColorMap colors;
+  std::vector<OpacityPoint> opacity;
+  bool data_units = false;
+  // The scalar range the table covers; unset: the field's range in the data.
+  std::optional<ScalarRange> range;
+  // World length over which an opacity point's opacity is reached; 0: automatic (a
+  // hundredth of the domain diagonal).
+  float unit_distance = 0.0f;
+  // Entries of the renderer's table.
+  int table_entries = 1024;
+
+  // The default map: ParaView's "Cool to Warm" (Diverging) with a linear opacity ramp.
+  static TransferFunction cool_to_warm();
+};
+
+// Rescales a colour map's colour and opacity points from the span of its colour points onto
+// [0, 1] (a map with a single point or zero span maps it to 0).
+ColorMap normalized_colormap(const ColorMap& map);
+
+// The range the table covers: the scene's range when set, else `data_range` (widened to a
+// non-empty interval when the data are constant or not finite).
+ScalarRange resolve_range(const TransferFunction& tf, ScalarRange data_range);
+
+// The renderer's table: `tf.table_entries` entries evenly spaced over `range`, each (linear
+// r, g, b, extinction per world unit). unit_distance > 0.
+std::vector<Vec4f> build_tf_table(const TransferFunction& tf, ScalarRange range,
+                                  float unit_distance);
+
+// -ln(1 - opacity) / unit_distance, with opacity clamped below 1 so the extinction is finite.
+float opacity_to_extinction(float opacity, float unit_distance);
+
+}  // namespace hv
