@@ -1,0 +1,330 @@
+// The store: deltas, rigid motion, base + delta reproducing every step bit for bit, reading
+// only what a scene needs, damage detection, and the rules for existing directories.
+#include <algorithm>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include <catch2/catch.hpp>
+
+#include "core/error.h"
+#include "io/chunk_io.h"
+#include "io/store_reader.h"
+#include "io/store_validate.h"
+#include "store_fixture.h"
+
+using namespace hv;
+using hv::test::fixture_step;
+using hv::test::TempDir;
+
+namespace {
+
+template <typename T>
+bool same_bytes(const std::vector<T>& a, const std::vector<T>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
+}
+
+void require_identical(const HostStep& a, const HostStep& b) {
+  CHECK(a.step_index == b.step_index);
+  CHECK(a.time == b.time);
+  CHECK(a.field == b.field);
+  CHECK(same_bytes(a.vertices, b.vertices));
+  CHECK(same_bytes(a.tets, b.tets));
+  CHECK(same_bytes(a.neighbors, b.neighbors));
+  CHECK(same_bytes(a.tet_block, b.tet_block));
+  CHECK(same_bytes(a.vertex_values, b.vertex_values));
+  CHECK(same_bytes(a.vertex_gradients, b.vertex_gradients));
+  CHECK(same_bytes(a.boundary, b.boundary));
+  CHECK(same_bytes(a.patches, b.patches));
+  CHECK(same_bytes(a.amr_values, b.amr_values));
+  CHECK(same_bytes(a.kd_nodes, b.kd_nodes));
+  CHECK(std::memcmp(&a.domain, &b.domain, sizeof a.domain) == 0);
+  CHECK(a.value_min == b.value_min);
+  CHECK(a.value_max == b.value_max);
+  CHECK(a.block_count == b.block_count);
+}
+
+ExitCode code_of(const std::function<void()>& fn) {
+  try {
+    fn();
+  } catch (const Error& e) {
+    return e.code();
+  }
+  return ExitCode::ok;
+}
+
+void flip_byte(const std::string& path, uint64_t offset) {
+  std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+  REQUIRE(f);
+  f.seekg(static_cast<std::streamoff>(offset));
+  char c = 0;
+  f.read(&c, 1);
+  c = static_cast<char>(c ^ 0x5a);
+  f.seekp(static_cast<std::streamoff>(offset));
+  f.write(&c, 1);
+}
+
+}  // namespace
+
+TEST_CASE("a rigid fit recovers a rotation and translation", "[store]") {
+  const StepBlock block = hv::test::cube_block("b", 2, Vec3f(-1, -1, 0), 1.0f);
+  const RigidTransform truth = hv::test::rotation_z(0.7, Vec3d(0.5, -2, 3));
+  std::vector<Vec3d> moved;
+  for (const Vec3f& p : apply_rigid(truth, block.positions)) moved.push_back(Vec3d(p));
+  const RigidFit fit = fit_rigid(block.positions, moved);
+  for (int i = 0; i < 9; ++i)
+    CHECK(fit.transform.rotation[i] == Approx(truth.rotation[i]).margin(1e-6));
+  for (int i = 0; i < 3; ++i) {
+    CHECK(fit.transform.translation[i] == Approx(truth.translation[i]).margin(1e-5));
+  }
+  CHECK(fit.residual < rigid_tolerance(moved, 1e-6));
+
+  // A deformed block is not rigid.
+  moved[3].z += 0.05;
+  CHECK(fit_rigid(block.positions, moved).residual > rigid_tolerance(moved, 1e-6));
+}
+
+TEST_CASE("block deltas are exact and pick the compact form", "[store]") {
+  const StepProduct base = fixture_step(0);
+  for (int s = 0; s < 4; ++s) {
+    const StepProduct step = fixture_step(s);
+    for (size_t b = 0; b < step.blocks.size(); ++b) {
+      INFO("step " << s << " block " << step.blocks[b].name);
+      const BlockDelta d = compute_block_delta(base.blocks[b], step.blocks[b]);
+      StepBlock rebuilt;
+      apply_block_delta(base.blocks[b], d, rebuilt, "test");
+      CHECK(same_bytes(rebuilt.positions, step.blocks[b].positions));
+      CHECK(same_bytes(rebuilt.tets, step.blocks[b].tets));
+      CHECK(same_bytes(rebuilt.neighbors, step.blocks[b].neighbors));
+      CHECK(same_bytes(rebuilt.boundary, step.blocks[b].boundary));
+      CHECK(check_block(rebuilt, "test").empty());
+      const std::string& name = step.blocks[b].name;
+      if (s == 0) {
+        CHECK(d.position_mode == PositionMode::same);
+        CHECK(d.topology_mode == TopologyMode::delta);
+        CHECK(d.removed_tets.empty());
+        CHECK(d.added_tets.empty());
+        CHECK(d.neighbor_changes.empty());
+      } else if (name == "rotor") {
+        CHECK(d.position_mode == PositionMode::rigid);  // stored as a transform
+        CHECK(d.positions.empty());
+      } else if (name == "stator") {
+        CHECK(d.position_mode == PositionMode::same);
+        CHECK(d.topology_mode == TopologyMode::delta);
+        CHECK(d.removed_tets.size() == (s == 1 ? 6u : 18u));
+        CHECK(d.added_tets.empty());
+        // Blanking alone needs no neighbour changes: renumbering turns removed tets into -1.
+        CHECK(d.neighbor_changes.empty());
+        CHECK(!d.added_boundary.empty());
+      } else if (name == "flap") {
+        CHECK(d.position_mode == PositionMode::explicit_positions);
+      } else if (name == "refined" && s >= 2) {
+        CHECK(d.topology_mode == TopologyMode::full);
+        CHECK(d.position_mode == PositionMode::explicit_positions);
+      }
+    }
+  }
+}
+
+TEST_CASE("a delta with added tets records the changed neighbours", "[store]") {
+  const StepBlock base = hv::test::cube_block("b", 2, Vec3f(0, 0, 0), 1.0f);
+  StepBlock step = base;
+  // Cell 0's tets move to the end: they become added tets, their neighbours changes.
+  std::rotate(step.tets.begin(), step.tets.begin() + 6, step.tets.end());
+  hv::test::connect_block(step);
+  const BlockDelta d = compute_block_delta(base, step);
+  CHECK(d.topology_mode == TopologyMode::delta);
+  CHECK(d.removed_tets.size() == 6);
+  CHECK(d.added_tets.size() == 6);
+  CHECK(!d.neighbor_changes.empty());
+  StepBlock rebuilt;
+  apply_block_delta(base, d, rebuilt, "test");
+  CHECK(same_bytes(rebuilt.tets, step.tets));
+  CHECK(same_bytes(rebuilt.neighbors, step.neighbors));
+  CHECK(same_bytes(rebuilt.boundary, step.boundary));
+
+  // A damaged delta is refused, naming where.
+  BlockDelta bad = d;
+  bad.neighbor_changes[0].tet = 1000;
+  CHECK_THROWS_WITH(apply_block_delta(base, bad, rebuilt, "f.chunk: topology"),
+                    Catch::Contains("f.chunk: topology"));
+  bad = d;
+  bad.removed_tets = {5, 3};
+  CHECK_THROWS_AS(apply_block_delta(base, bad, rebuilt, "f"), Error);
+}
+
+TEST_CASE("canonical order puts base tets first in base order", "[store]") {
+  const StepBlock base = hv::test::cube_block("b", 2, Vec3f(0, 0, 0), 1.0f);
+  std::vector<Tet> shuffled = base.tets;
+  std::reverse(shuffled.begin(), shuffled.end());
+  shuffled.erase(shuffled.begin() + 5);
+  shuffled.push_back({{0, 1, 2, 26}});  // not in the base
+  const std::vector<uint32_t> order = canonical_tet_order(base.tets, shuffled);
+  REQUIRE(order.size() == shuffled.size());
+  std::vector<Tet> canonical;
+  for (uint32_t i : order) canonical.push_back(shuffled[i]);
+  CHECK(std::memcmp(&canonical.back(), &shuffled.back(), sizeof(Tet)) == 0);
+  // Apart from the one removed tet, the others appear in base order.
+  size_t at = 0;
+  for (size_t i = 0; i + 1 < canonical.size(); ++i) {
+    while (at < base.tets.size() && std::memcmp(&base.tets[at], &canonical[i], sizeof(Tet)) != 0) {
+      ++at;
+    }
+    CHECK(at < base.tets.size());
+  }
+}
+
+TEST_CASE("base + delta reproduces every step bit for bit", "[store]") {
+  for (Codec codec : {Codec::none, Codec::zstd}) {
+    INFO("codec " << int(codec));
+    TempDir dir("store_roundtrip");
+    hv::test::write_fixture_store(dir.str("run.hvs"), 4, codec);
+    const StoreReader reader = StoreReader::open(dir.str("run.hvs"));
+    REQUIRE(reader.step_count() == 4);
+    CHECK(reader.manifest().steps[2].source_index == 14);
+    CHECK(reader.manifest().steps[3].time == 0.75);
+    for (size_t s = 0; s < 4; ++s) {
+      const StepProduct truth = fixture_step(int(s));
+      for (size_t v = 0; v < 2; ++v) {
+        const std::string field = v == 0 ? "pressure" : "density";
+        const bool gradients = v == 0;
+        INFO("step " << s << " field " << field);
+        ReadStats stats;
+        const HostStep read = reader.read_step(s, {field, gradients, true}, &stats);
+        require_identical(read, assemble_host_step(truth, v, field, gradients, true));
+        CHECK(stats.bytes_read > 0);
+        CHECK(check_host_step(read, "read").empty());
+      }
+    }
+    CHECK(reader.verify().empty());
+  }
+}
+
+TEST_CASE("read_step fetches only what a scene needs", "[store]") {
+  TempDir dir("store_needs");
+  hv::test::write_fixture_store(dir.str("s"), 2, Codec::none);
+  const StoreReader reader = StoreReader::open(dir.str("s"));
+  ReadStats lean, full;
+  const HostStep a = reader.read_step(1, {"pressure", false, false}, &lean);
+  const HostStep b = reader.read_step(1, {"pressure", true, true}, &full);
+  CHECK(a.vertex_gradients.empty());
+  CHECK(b.vertex_gradients.size() == b.vertices.size());
+  CHECK(a.kd_nodes.size() == 3);  // stage 1 alone
+  CHECK(b.kd_nodes.size() == 5);  // grafted
+  CHECK(b.kd_nodes[2].child_or_tet == 3);
+  CHECK(lean.bytes_read < full.bytes_read);
+  // Unknown field, missing gradients, out-of-range step: usage errors.
+  CHECK(code_of([&] { reader.read_step(0, {"nope"}); }) == ExitCode::usage);
+  CHECK(code_of([&] { reader.read_step(0, {"density", true}); }) == ExitCode::usage);
+  CHECK(code_of([&] { reader.read_step(7, {"density"}); }) == ExitCode::usage);
+  // Global ids: block 1's first tet names vertices after block 0's.
+  const StepProduct truth = fixture_step(1);
+  const auto offset = int32_t(truth.blocks[0].positions.size());
+  CHECK(b.tets[truth.blocks[0].tets.size()].v[0] == truth.blocks[1].tets[0].v[0] + offset);
+  CHECK(b.block_count == 4);
+}
+
+TEST_CASE("damage to any section, the header, the table or a file is detected", "[store]") {
+  TempDir dir("store_damage");
+  const std::string store = dir.str("s");
+  auto fresh = [&] { hv::test::write_fixture_store(store, 3, Codec::zstd); };
+  fresh();
+  std::vector<std::pair<std::string, SectionEntry>> targets;
+  for (const std::string file : {"base.chunk", "step_000002.chunk"}) {
+    const ChunkFile chunk = ChunkFile::open(store + "/" + file);
+    for (const SectionEntry& e : chunk.sections()) targets.emplace_back(file, e);
+  }
+  REQUIRE(targets.size() >= 12);
+  for (const auto& [file, entry] : targets) {
+    const std::string label = std::string(section_kind_name(SectionKind(entry.kind)));
+    INFO(file << " " << label << "[" << entry.variable << "]");
+    fresh();
+    flip_byte(store + "/" + file, entry.offset + entry.size / 2);
+    const StoreReader reader = StoreReader::open(store);
+    const std::vector<StoreProblem> problems = reader.verify();
+    REQUIRE(!problems.empty());
+    CHECK(problems.front().file == store + "/" + file);
+    CHECK(problems.front().section.find(label) == 0);
+    // The reader itself refuses the step when the section is one it reads.
+    if (file != "base.chunk" && entry.variable != 1 &&
+        entry.kind != uint32_t(SectionKind::gradients)) {
+      CHECK(code_of([&] {
+              reader.read_step(2, {"pressure", false, true});
+            }) == ExitCode::corrupt_store);
+    }
+    if (entry.variable != 1) {
+      CHECK(code_of([&] {
+              reader.read_step(2, {"pressure", true, true});
+            }) == ExitCode::corrupt_store);
+    }
+  }
+
+  SECTION("header, table, truncation, missing chunk, edited manifest") {
+    auto expect_damage = [&](const std::function<void()>& damage, const std::string& file) {
+      fresh();
+      damage();
+      const StoreReader reader = StoreReader::open(store);
+      const std::vector<StoreProblem> problems = reader.verify();
+      REQUIRE(!problems.empty());
+      CHECK(problems.front().file == store + "/" + file);
+      CHECK(code_of([&] {
+              reader.read_step(1, {"pressure", true, true});
+            }) == ExitCode::corrupt_store);
+    };
+    expect_damage([&] { flip_byte(store + "/step_000001.chunk", 9); }, "step_000001.chunk");
+    expect_damage([&] { flip_byte(store + "/step_000001.chunk", 64 + 20); }, "step_000001.chunk");
+    expect_damage([&] { flip_byte(store + "/base.chunk", 30); }, "base.chunk");
+    expect_damage(
+        [&] {
+          const std::string p = store + "/step_000001.chunk";
+          std::filesystem::resize_file(p, std::filesystem::file_size(p) - 1);
+        },
+        "step_000001.chunk");
+    expect_damage([&] { std::filesystem::remove(store + "/step_000001.chunk"); },
+                  "step_000001.chunk");
+    expect_damage(
+        [&] {
+          Manifest m = read_manifest(store);
+          m.steps[1].chunk.bytes += 1;
+          write_manifest(store, m);
+        },
+        "step_000001.chunk");
+    // A manifest that is not JSON, or lacks a key, is refused at open.
+    fresh();
+    { std::ofstream(store + "/manifest.json") << "{\"format\": \"hv-store\""; }
+    CHECK(code_of([&] { StoreReader::open(store); }) == ExitCode::corrupt_store);
+    std::ofstream(store + "/manifest.json") << "{\"format\": \"hv-store\", \"format_version\": 1}";
+    CHECK(code_of([&] { StoreReader::open(store); }) == ExitCode::corrupt_store);
+  }
+}
+
+TEST_CASE("an existing store is kept unless --force or --resume", "[store]") {
+  TempDir dir("store_dirs");
+  const std::string store = dir.str("s");
+  CHECK(prepare_store_directory(store, StoreOpenMode::fresh));  // created
+  hv::test::write_fixture_store(store, 2, Codec::none);
+  CHECK(code_of([&] { prepare_store_directory(store, StoreOpenMode::fresh); }) == ExitCode::usage);
+  CHECK(std::filesystem::exists(store + "/manifest.json"));
+
+  // resume: the manifest and temporaries go, verified chunks stay.
+  { std::ofstream(store + "/step_000005.chunk.tmp") << "half"; }
+  prepare_store_directory(store, StoreOpenMode::resume);
+  CHECK(!std::filesystem::exists(store + "/manifest.json"));
+  CHECK(!std::filesystem::exists(store + "/step_000005.chunk.tmp"));
+  const StoreWriter writer(store, hv::test::kFixtureFingerprint, Codec::none);
+  CHECK(writer.verified_step_chunk(1).has_value());
+  CHECK(!writer.verified_step_chunk(2).has_value());  // never written
+  const StoreWriter other(store, 42, Codec::none);
+  CHECK(!other.verified_step_chunk(1).has_value());  // other settings
+  flip_byte(store + "/step_000001.chunk", 4096 + 3);
+  CHECK(!writer.verified_step_chunk(1).has_value());  // damaged
+
+  // force: everything of the store goes.
+  prepare_store_directory(store, StoreOpenMode::force);
+  CHECK(std::filesystem::is_empty(store));
+
+  // A directory holding other files is never touched.
+  { std::ofstream(store + "/notes.txt") << "mine"; }
+  CHECK(code_of([&] { prepare_store_directory(store, StoreOpenMode::force); }) == ExitCode::usage);
+  CHECK(std::filesystem::exists(store + "/notes.txt"));
+}
