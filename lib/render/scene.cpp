@@ -403,6 +403,18 @@ Method parse_method(const std::string& text, const std::string& where) {
   fail(ExitCode::usage, "{}: method \"{}\" is not one of single, multi, reference", where, text);
 }
 
+const char* method_option_name(Method method) {
+  switch (method) {
+    case Method::single_pass:
+      return "single";
+    case Method::multi_pass:
+      return "multi";
+    case Method::reference:
+      return "reference";
+  }
+  return "?";
+}
+
 const char* step_mode_name(StepMode mode) {
   return mode == StepMode::wrap ? "wrap" : "clamp";
 }

@@ -1,0 +1,348 @@
+#include "render/frame_loop.h"
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <span>
+
+#include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "core/progress.h"
+#include "io/image_output.h"
+
+namespace hv {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// Position and width of the pattern's one integer conversion; throws when there is not one.
+struct Conversion {
+  size_t begin = 0, end = 0;
+  bool zero_pad = false;
+  int width = 0;
+};
+
+Conversion find_conversion(const std::string& pattern) {
+  std::optional<Conversion> found;
+  for (size_t i = 0; i < pattern.size(); ++i) {
+    if (pattern[i] != '%') continue;
+    if (i + 1 < pattern.size() && pattern[i + 1] == '%') {
+      ++i;
+      continue;
+    }
+    Conversion c;
+    c.begin = i;
+    size_t j = i + 1;
+    if (j < pattern.size() && pattern[j] == '0') {
+      c.zero_pad = true;
+      ++j;
+    }
+    while (j < pattern.size() && pattern[j] >= '0' && pattern[j] <= '9') {
+      c.width = c.width * 10 + (pattern[j] - '0');
+      if (c.width > 32)
+        fail(ExitCode::usage, "output pattern \"{}\": field width too large", pattern);
+      ++j;
+    }
+    if (j >= pattern.size() || pattern[j] != 'd')
+      fail(ExitCode::usage,
+           "output pattern \"{}\": '%' must start an integer conversion such as %04d (or be %%)",
+           pattern);
+    if (found)
+      fail(ExitCode::usage, "output pattern \"{}\": has more than one frame-number conversion",
+           pattern);
+    c.end = j + 1;
+    found = c;
+    i = j;
+  }
+  if (!found)
+    fail(ExitCode::usage,
+         "output pattern \"{}\": needs a frame-number conversion such as %04d (f.%04d.exr)",
+         pattern);
+  return *found;
+}
+
+std::string unescape_percent(const std::string& text) {
+  std::string out;
+  for (size_t i = 0; i < text.size(); ++i) {
+    out += text[i];
+    if (text[i] == '%' && i + 1 < text.size() && text[i + 1] == '%') ++i;
+  }
+  return out;
+}
+
+std::string lower_extension(const std::string& path) {
+  std::string ext = fs::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext;
+}
+
+// The files one frame produces.
+struct FrameFiles {
+  std::string exr;  // empty: none
+  std::string png;  // empty: none
+};
+
+FrameFiles frame_files(const FrameLoopOptions& options, int64_t frame) {
+  const std::string path = format_frame_path(options.output_pattern, frame);
+  FrameFiles files;
+  if (lower_extension(path) == ".png") {
+    files.png = path;
+  } else {
+    files.exr = path;
+    if (options.png) files.png = fs::path(path).replace_extension(".png").string();
+  }
+  return files;
+}
+
+}  // namespace
+
+AcquiredStep DirectStepSource::acquire(int64_t frame, int64_t step) {
+  (void)frame;
+  AcquiredStep out;
+  out.step = step;
+  const auto start = Clock::now();
+  if (!held_ || held_->step_index != step) {
+    held_.reset();  // free the previous step before reading the next
+    uint64_t bytes = 0;
+    held_ = std::make_shared<const HostStep>(load_(step, bytes));
+    out.bytes_read = bytes;
+  }
+  out.load_s = seconds_since(start);
+  out.time = held_->time;
+  out.view = held_->view();
+  out.owner = held_;
+  return out;
+}
+
+void check_frame_pattern(const std::string& pattern) {
+  find_conversion(pattern);
+  const std::string ext = lower_extension(pattern);
+  if (ext != ".exr" && ext != ".png")
+    fail(ExitCode::usage, "output pattern \"{}\": must end in .exr or .png", pattern);
+}
+
+std::string format_frame_path(const std::string& pattern, int64_t index) {
+  const Conversion c = find_conversion(pattern);
+  std::string number = std::to_string(index);
+  if (static_cast<int>(number.size()) < c.width)
+    number.insert(0, static_cast<size_t>(c.width) - number.size(), c.zero_pad ? '0' : ' ');
+  return unescape_percent(pattern.substr(0, c.begin)) + number +
+         unescape_percent(pattern.substr(c.end));
+}
+
+std::vector<int64_t> make_schedule(const std::vector<int64_t>& steps, int64_t frame_count,
+                                   StepMode mode) {
+  HV_CHECK(!steps.empty());
+  const int64_t n = static_cast<int64_t>(steps.size());
+  const int64_t count = frame_count > 0 ? frame_count : n;
+  std::vector<int64_t> schedule(static_cast<size_t>(count));
+  for (int64_t i = 0; i < count; ++i)
+    schedule[i] = steps[static_cast<size_t>(mode == StepMode::wrap ? i % n : std::min(i, n - 1))];
+  return schedule;
+}
+
+const char* frame_status_name(FrameStatus status) {
+  switch (status) {
+    case FrameStatus::rendered:
+      return "rendered";
+    case FrameStatus::skipped:
+      return "skipped";
+    case FrameStatus::failed:
+      return "failed";
+  }
+  return "?";
+}
+
+ExitCode FrameLoopResult::exit_code() const {
+  if (failed == 0) return ExitCode::ok;
+  if (rendered + skipped > 0) return ExitCode::partial;
+  for (const FrameRecord& f : frames)
+    if (f.status == FrameStatus::failed) return f.error_code;
+  return ExitCode::runtime;
+}
+
+FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& options,
+                               StepSource& source, FrameRenderer& renderer) {
+  check_frame_pattern(options.output_pattern);
+  const auto run_start = Clock::now();
+  FrameLoopResult result;
+  source.set_schedule(options.schedule);
+
+  Progress progress("frames", options.schedule.size(), parse_progress_mode(options.progress));
+  int64_t renderer_step = -1;
+  std::optional<RenderSettings> settings;
+  for (int64_t frame = 0; frame < static_cast<int64_t>(options.schedule.size()); ++frame) {
+    FrameRecord record;
+    record.frame = frame;
+    record.step = options.schedule[static_cast<size_t>(frame)];
+    if (record.step >= 0 && record.step < static_cast<int64_t>(options.step_times.size()))
+      record.time = options.step_times[static_cast<size_t>(record.step)];
+    const FrameFiles files = frame_files(options, frame);
+    for (const std::string& f : {files.exr, files.png})
+      if (!f.empty()) record.files.push_back(f);
+
+    bool all_exist = !options.force;
+    for (const std::string& f : record.files) all_exist = all_exist && fs::exists(f);
+    if (all_exist) {
+      record.status = FrameStatus::skipped;
+      ++result.skipped;
+      result.frames.push_back(std::move(record));
+      progress.advance();
+      continue;
+    }
+
+    try {
+      auto t0 = Clock::now();
+      AcquiredStep step = source.acquire(frame, record.step);
+      record.bytes_read = step.bytes_read;
+      record.time = step.time;
+      record.load_ms = seconds_since(t0) * 1e3;
+
+      if (!settings) {
+        // The automatic range is taken from the first step loaded and then held, so that
+        // colours mean the same in every frame of the run.
+        result.range =
+            resolve_range(scene.transfer_function, {step.view.value_min, step.view.value_max});
+        result.range_resolved = true;
+        settings = scene.render_settings(result.range, options.domain);
+        spdlog::info("transfer function range [{}, {}] ({})", result.range.lo, result.range.hi,
+                     scene.transfer_function.range ? "from the scene" : "from the first step");
+      }
+      t0 = Clock::now();
+      if (renderer_step != record.step) {
+        renderer_step = -1;  // a failed set_step must not leave a stale step behind
+        renderer.set_step(step.view);
+        renderer_step = record.step;
+      }
+      const CameraView camera = scene.camera_view(frame, options.domain);
+      FrameImage image = renderer.render(camera, *settings);
+      record.render_ms = seconds_since(t0) * 1e3;
+      record.render_stats = image.stats;
+      HV_CHECK(image.width == camera.width && image.height == camera.height);
+
+      t0 = Clock::now();
+      const std::span<const float> rgba(reinterpret_cast<const float*>(image.rgba.data()),
+                                        image.rgba.size() * 4);
+      if (!files.exr.empty()) {
+        ExrMetadata meta;
+        meta.step = record.step;
+        meta.time = record.time;
+        meta.world_to_camera = world_to_camera_matrix(camera);
+        meta.has_camera = true;
+        write_exr(files.exr, image.width, image.height, rgba, image.depth, meta);
+      }
+      if (!files.png.empty()) write_png(files.png, image.width, image.height, rgba);
+      record.write_ms = seconds_since(t0) * 1e3;
+      record.status = FrameStatus::rendered;
+      ++result.rendered;
+      spdlog::debug("frame {} (step {}): load {:.1f} ms, render {:.1f} ms, write {:.1f} ms", frame,
+                    record.step, record.load_ms, record.render_ms, record.write_ms);
+    } catch (const Error& e) {
+      record.status = FrameStatus::failed;
+      record.error = e.what();
+      record.error_code = e.code();
+      ++result.failed;
+      spdlog::error("frame {} (step {}) failed: {}", frame, record.step, e.what());
+    } catch (const std::exception& e) {
+      record.status = FrameStatus::failed;
+      record.error = e.what();
+      record.error_code = ExitCode::runtime;
+      ++result.failed;
+      spdlog::error("frame {} (step {}) failed: {}", frame, record.step, e.what());
+    }
+    result.frames.push_back(std::move(record));
+    progress.advance();
+  }
+  progress.finish();
+  result.total_s = seconds_since(run_start);
+  return result;
+}
+
+void write_frame_stats(const std::string& path, const Scene& scene, const FrameLoopOptions& options,
+                       const FrameLoopResult& result, const std::string& store) {
+  using nlohmann::json;
+  json frames = json::array();
+  json failed = json::array();
+  uint64_t bytes = 0, nan_samples = 0, rays = 0, bound_hits = 0;
+  double render_ms = 0, load_ms = 0, write_ms = 0;
+  for (const FrameRecord& f : result.frames) {
+    json entry = {{"frame", f.frame},      {"step", f.step},
+                  {"time", f.time},        {"status", frame_status_name(f.status)},
+                  {"files", f.files},      {"bytes_read", f.bytes_read},
+                  {"load_ms", f.load_ms},  {"render_ms", f.render_ms},
+                  {"write_ms", f.write_ms}};
+    if (f.status == FrameStatus::rendered) {
+      entry["rays"] = f.render_stats.rays;
+      entry["segments"] = f.render_stats.steps;
+      entry["nan_samples"] = f.render_stats.nan_samples;
+      entry["bound_hits"] = f.render_stats.bound_hits;
+      entry["max_layers"] = f.render_stats.max_layers;
+      entry["renderer_ms"] = f.render_stats.ms;
+    }
+    if (f.status == FrameStatus::failed) {
+      entry["error"] = f.error;
+      entry["exit_code"] = static_cast<int>(f.error_code);
+      failed.push_back(f.frame);
+    }
+    bytes += f.bytes_read;
+    nan_samples += f.render_stats.nan_samples;
+    rays += f.render_stats.rays;
+    bound_hits += f.render_stats.bound_hits;
+    render_ms += f.render_ms;
+    load_ms += f.load_ms;
+    write_ms += f.write_ms;
+    frames.push_back(std::move(entry));
+  }
+  json doc = {
+      {"tool", "hv-render"},
+      {"store", store},
+      {"scene", scene.source},
+      {"field", options.field},
+      {"method", method_option_name(scene.method)},
+      {"width", scene.width},
+      {"height", scene.height},
+      {"output", options.output_pattern},
+      {"step_mode", step_mode_name(scene.step_mode)},
+      {"frame_rate", scene.frame_rate},
+      {"frames", frames},
+      {"failed", failed},
+      {"totals",
+       {{"frames", result.frames.size()},
+        {"rendered", result.rendered},
+        {"skipped", result.skipped},
+        {"failed", result.failed},
+        {"bytes_read", bytes},
+        {"load_ms", load_ms},
+        {"render_ms", render_ms},
+        {"write_ms", write_ms},
+        {"rays", rays},
+        {"nan_samples", nan_samples},
+        {"bound_hits", bound_hits},
+        {"wall_s", result.total_s}}},
+      {"exit_code", static_cast<int>(result.exit_code())},
+  };
+  if (result.range_resolved) doc["range"] = {result.range.lo, result.range.hi};
+
+  const std::string temp = temporary_path_for(path);
+  {
+    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
+    if (!out) fail(ExitCode::runtime, "{}: cannot write the stats file", path);
+    out << doc.dump(2) << "\n";
+    if (!out) fail(ExitCode::runtime, "{}: writing the stats file failed", path);
+  }
+  std::error_code ec;
+  fs::rename(temp, path, ec);
+  if (ec) {
+    fs::remove(temp, ec);
+    fail(ExitCode::runtime, "{}: cannot rename the stats file into place", path);
+  }
+}
+
+}  // namespace hv

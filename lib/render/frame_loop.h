@@ -1,0 +1,129 @@
+// The batch frame loop of hv-render: for each output frame, get its step, render it with the
+// scene's settings and the frame's camera, and write the frame (EXR and/or PNG), keeping
+// existing frames unless forced. A frame that fails (its step cannot be read, rendering throws,
+// the file cannot be written) is recorded with its message and the loop goes on; the result
+// says which frames failed, and --stats JSON lists them (exit 5, DESIGN.md "Interfaces").
+//
+// Two small interfaces keep the loop independent of where steps and pixels come from:
+// StepSource (today direct reads from the store; the cache hierarchy of issue 6 replaces it,
+// taking the whole schedule up front so that it can prefetch exactly what comes next) and
+// FrameRenderer (the CPU Renderer; the CUDA backend is another implementation).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/error.h"
+#include "core/host_step.h"
+#include "render/renderer.h"
+#include "render/scene.h"
+
+namespace hv {
+
+// A step in use by the loop: its view stays valid while `owner` lives.
+struct AcquiredStep {
+  int64_t step = -1;
+  double time = 0.0;
+  StepView view;
+  std::shared_ptr<const void> owner;
+  uint64_t bytes_read = 0;  // read from the store for this acquire (0: already resident)
+  double load_s = 0.0;      // time spent getting the step (reading or waiting)
+};
+
+class StepSource {
+ public:
+  virtual ~StepSource() = default;
+  // Called once before the loop: output frame i shows step schedule[i].
+  virtual void set_schedule(const std::vector<int64_t>& schedule) { (void)schedule; }
+  // The step of output frame `frame` (schedule[frame] == step). Throws hv::Error when the step
+  // cannot be read; the loop records that frame as failed and goes on.
+  virtual AcquiredStep acquire(int64_t frame, int64_t step) = 0;
+};
+
+// Reads each step through `load` when the frame's step differs from the one held (so that a
+// run of frames on one step, as with clamp, reads it once). No prefetch.
+class DirectStepSource final : public StepSource {
+ public:
+  // Reads step `step`; adds the bytes it read to `bytes_read`. Throws hv::Error on failure.
+  using Loader = std::function<HostStep(int64_t step, uint64_t& bytes_read)>;
+  explicit DirectStepSource(Loader load) : load_(std::move(load)) {}
+  AcquiredStep acquire(int64_t frame, int64_t step) override;
+
+ private:
+  Loader load_;
+  std::shared_ptr<const HostStep> held_;
+};
+
+class FrameRenderer {
+ public:
+  virtual ~FrameRenderer() = default;
+  virtual void set_step(const StepView& step) = 0;
+  virtual FrameImage render(const CameraView& camera, const RenderSettings& settings) = 0;
+};
+
+// The CPU backend (lib/render/renderer.h).
+std::unique_ptr<FrameRenderer> make_cpu_frame_renderer();
+
+// "frames/f.%04d.exr" with one printf integer conversion (%d, %4d, %04d; %% is a literal %).
+// Throws hv::Error(usage) naming the pattern when it has none or more than one.
+std::string format_frame_path(const std::string& pattern, int64_t index);
+void check_frame_pattern(const std::string& pattern);
+
+// Output frame i shows steps[i mod n] (wrap) or steps[min(i, n - 1)] (clamp), for
+// frame_count frames (0: one per listed step).
+std::vector<int64_t> make_schedule(const std::vector<int64_t>& steps, int64_t frame_count,
+                                   StepMode mode);
+
+struct FrameLoopOptions {
+  std::string output_pattern;      // ends in .exr (EXR, plus PNG with `png`) or .png (PNG only)
+  bool png = false;                // with an .exr pattern: a PNG beside each EXR
+  bool force = false;              // overwrite existing frames
+  std::vector<int64_t> schedule;   // output frame i shows step schedule[i]
+  std::vector<double> step_times;  // the solver time of every store step (metadata)
+  Box3f domain;                    // the data's domain: automatic camera and unit distance
+  std::string field;               // the variable rendered (for the stats)
+  std::string progress = "auto";   // auto | always | never
+};
+
+enum class FrameStatus { rendered, skipped, failed };
+const char* frame_status_name(FrameStatus status);
+
+struct FrameRecord {
+  int64_t frame = 0;
+  int64_t step = -1;
+  double time = 0.0;
+  FrameStatus status = FrameStatus::rendered;
+  std::string error;  // failed frames: the message
+  ExitCode error_code = ExitCode::ok;
+  std::vector<std::string> files;  // written (rendered) or kept (skipped)
+  uint64_t bytes_read = 0;
+  double load_ms = 0.0, render_ms = 0.0, write_ms = 0.0;
+  FrameStats render_stats;
+};
+
+struct FrameLoopResult {
+  std::vector<FrameRecord> frames;
+  ScalarRange range;  // the transfer function's range, held for the whole run
+  bool range_resolved = false;
+  int64_t rendered = 0, skipped = 0, failed = 0;
+  double total_s = 0.0;
+
+  // 0 when nothing failed; 5 (partial) when some frames failed and others are there; the
+  // first failure's code when no frame could be produced.
+  ExitCode exit_code() const;
+};
+
+FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& options,
+                               StepSource& source, FrameRenderer& renderer);
+
+// The --stats JSON (written to a temporary name and renamed): the run's settings, one entry
+// per frame with its step, status, times, bytes read and renderer counters, the totals and the
+// list of failed frames.
+void write_frame_stats(const std::string& path, const Scene& scene, const FrameLoopOptions& options,
+                       const FrameLoopResult& result, const std::string& store);
+
+}  // namespace hv

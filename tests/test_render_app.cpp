@@ -1,0 +1,268 @@
+// The frame loop behind hv-render: output naming, the frame-to-step schedule, keeping existing
+// frames, failed frames (exit 5 and the stats file), EXR metadata per frame. The loop is
+// driven here with a step source and a renderer made in the test, so that what each frame
+// received can be checked exactly.
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "io/image_output.h"
+#include "render/frame_loop.h"
+
+using namespace hv;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path dir = fs::path(HV_TEST_BINARY_DIR) / "test_out" / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+// Step s has values in [s, 2s + 1] and time 0.5 s; the steps in `broken` cannot be read.
+HostStep make_step(int64_t step) {
+  HostStep h;
+  h.step_index = step;
+  h.time = 0.5 * static_cast<double>(step);
+  h.field = std::string("p");
+  h.value_min = static_cast<float>(step);
+  h.value_max = static_cast<float>(2 * step + 1);
+  h.domain.extend(Vec3f{-1, -1, -1});
+  h.domain.extend(Vec3f{1, 1, 1});
+  return h;
+}
+
+// Paints each frame from what it was given: red = step / 10, green = the camera's x, alpha
+// 0.5; depth = the step. Records the settings' range and the steps it was handed.
+class RecordingRenderer final : public FrameRenderer {
+ public:
+  void set_step(const StepView& step) override {
+    current_ = static_cast<float>(step.value_min);  // make_step: value_min == step
+    set_steps.push_back(static_cast<int64_t>(current_));
+  }
+  FrameImage render(const CameraView& camera, const RenderSettings& settings) override {
+    ranges.push_back({settings.tf_min, settings.tf_max});
+    FrameImage image;
+    image.width = camera.width;
+    image.height = camera.height;
+    const size_t n = static_cast<size_t>(camera.width) * camera.height;
+    image.rgba.assign(n, Vec4f{0.05f * current_ + offset, 0.0f, 0.0f, 0.5f});
+    image.depth.assign(n, current_);
+    image.stats.rays = n;
+    image.stats.nan_samples = 3;
+    return image;
+  }
+  std::vector<int64_t> set_steps;
+  std::vector<ScalarRange> ranges;
+  float current_ = -1.0f;
+  float offset = 0.0f;
+};
+
+Scene tiny_scene() {
+  Scene scene;
+  scene.width = 8;
+  scene.height = 6;
+  scene.camera.position = Vec3f{5, 0, 0};
+  scene.camera.focal_point = Vec3f{0, 0, 0};
+  return scene;
+}
+
+FrameLoopOptions options_for(const fs::path& dir, std::vector<int64_t> schedule) {
+  FrameLoopOptions options;
+  options.output_pattern = (dir / "f.%04d.exr").string();
+  options.png = true;
+  options.schedule = std::move(schedule);
+  options.step_times = {0.0, 0.5, 1.0, 1.5};
+  options.domain.extend(Vec3f{-1, -1, -1});
+  options.domain.extend(Vec3f{1, 1, 1});
+  options.field = std::string("p");
+  options.progress = "never";
+  return options;
+}
+
+DirectStepSource counting_source(std::map<int64_t, int>& loads, std::vector<int64_t> broken = {}) {
+  return DirectStepSource([&loads, broken](int64_t step, uint64_t& bytes) {
+    for (int64_t b : broken)
+      if (b == step) fail(ExitCode::corrupt_store, "step_{:06d}.chunk: checksum mismatch", step);
+    ++loads[step];
+    bytes += 1000 + static_cast<uint64_t>(step);
+    return make_step(step);
+  });
+}
+
+}  // namespace
+
+TEST_CASE("frame patterns are printf-style with one integer conversion", "[render_app]") {
+  CHECK(format_frame_path("frames/f.%04d.exr", 7) == "frames/f.0007.exr");
+  CHECK(format_frame_path("f%d.png", 12) == "f12.png");
+  CHECK(format_frame_path("f.%3d.png", 5) == "f.  5.png");
+  CHECK(format_frame_path("a%%b.%02d.exr", 123) == "a%b.123.exr");
+  using Catch::Contains;
+  CHECK_THROWS_WITH(check_frame_pattern("f.exr"), Contains("\"f.exr\": needs a frame-number"));
+  CHECK_THROWS_WITH(check_frame_pattern("f.%d.%d.exr"), Contains("more than one"));
+  CHECK_THROWS_WITH(check_frame_pattern("f.%s.exr"), Contains("integer conversion"));
+  CHECK_THROWS_WITH(check_frame_pattern("f.%04d.tif"), Contains("must end in .exr or .png"));
+  try {
+    check_frame_pattern("f.exr");
+  } catch (const Error& e) {
+    CHECK(e.code() == ExitCode::usage);
+  }
+}
+
+TEST_CASE("the schedule wraps or clamps the listed steps", "[render_app]") {
+  CHECK(make_schedule({3, 5, 7}, 0, StepMode::wrap) == std::vector<int64_t>{3, 5, 7});
+  CHECK(make_schedule({3, 5, 7}, 7, StepMode::wrap) == std::vector<int64_t>{3, 5, 7, 3, 5, 7, 3});
+  CHECK(make_schedule({3, 5, 7}, 5, StepMode::clamp) == std::vector<int64_t>{3, 5, 7, 7, 7});
+  CHECK(make_schedule({3, 5, 7}, 2, StepMode::clamp) == std::vector<int64_t>{3, 5});
+}
+
+TEST_CASE("the frame loop writes numbered frames with their step, time and camera",
+          "[render_app]") {
+  const fs::path dir = fresh_dir("loop_basic");
+  Scene scene = tiny_scene();
+  std::map<int64_t, int> loads;
+  DirectStepSource source = counting_source(loads);
+  RecordingRenderer renderer;
+  // Steps 2, 2, 3: a repeated step is read once and handed to the renderer once.
+  const FrameLoopOptions options = options_for(dir, {2, 2, 3});
+  const FrameLoopResult result = run_frame_loop(scene, options, source, renderer);
+  CHECK(result.exit_code() == ExitCode::ok);
+  CHECK(result.rendered == 3);
+  CHECK(loads == std::map<int64_t, int>{{2, 1}, {3, 1}});
+  CHECK(renderer.set_steps == std::vector<int64_t>{2, 3});
+  // The automatic range comes from the first step ([2, 5]) and is held for step 3 ([3, 7]).
+  REQUIRE(renderer.ranges.size() == 3);
+  for (const ScalarRange& r : renderer.ranges) {
+    CHECK(r.lo == 2.0f);
+    CHECK(r.hi == 5.0f);
+  }
+  CHECK(result.frames[0].bytes_read == 1002);
+  CHECK(result.frames[1].bytes_read == 0);  // already held
+
+  for (int frame = 0; frame < 3; ++frame) {
+    const std::string exr = (dir / fmt::format("f.{:04d}.exr", frame)).string();
+    const std::string png = (dir / fmt::format("f.{:04d}.png", frame)).string();
+    REQUIRE(fs::exists(exr));
+    REQUIRE(fs::exists(png));
+    const LoadedImage image = read_image(exr);
+    CHECK(image.width == 8);
+    CHECK(image.height == 6);
+    CHECK(image.metadata.step == options.schedule[frame]);
+    CHECK(image.metadata.time == 0.5 * static_cast<double>(options.schedule[frame]));
+    CHECK(image.metadata.has_camera);
+    CHECK(image.metadata.world_to_camera[14] == Approx(5.0f));  // the eye 5 units back
+    CHECK(image.at(3, 2, 0) == Approx(0.05f * options.schedule[frame]).epsilon(1e-3));
+    CHECK(image.at(3, 2, 4) == static_cast<float>(options.schedule[frame]));  // Z
+    const LoadedImage png_image = read_image(png);
+    CHECK(png_image.at(0, 0, 3) == Approx(128.0f / 255.0f).margin(1e-6));  // straight alpha
+  }
+}
+
+TEST_CASE("existing frames are kept unless forced", "[render_app]") {
+  const fs::path dir = fresh_dir("loop_keep");
+  Scene scene = tiny_scene();
+  std::map<int64_t, int> loads;
+  FrameLoopOptions options = options_for(dir, {1, 2});
+  options.png = false;
+  {
+    DirectStepSource source = counting_source(loads);
+    RecordingRenderer renderer;
+    run_frame_loop(scene, options, source, renderer);
+  }
+  const std::string first = (dir / "f.0000.exr").string();
+  const float before = read_image(first).at(0, 0, 0);
+  fs::remove(dir / "f.0001.exr");
+  {
+    DirectStepSource source = counting_source(loads);
+    RecordingRenderer renderer;
+    renderer.offset = 0.5f;  // a re-rendered frame would change
+    const FrameLoopResult again = run_frame_loop(scene, options, source, renderer);
+    CHECK(again.skipped == 1);
+    CHECK(again.rendered == 1);  // only the missing one
+    CHECK(again.frames[0].status == FrameStatus::skipped);
+    CHECK(renderer.set_steps == std::vector<int64_t>{2});
+    CHECK(read_image(first).at(0, 0, 0) == before);
+  }
+  {
+    options.force = true;
+    DirectStepSource source = counting_source(loads);
+    RecordingRenderer renderer;
+    renderer.offset = 0.5f;
+    const FrameLoopResult forced = run_frame_loop(scene, options, source, renderer);
+    CHECK(forced.rendered == 2);
+    CHECK(read_image(first).at(0, 0, 0) == Approx(before + 0.5f).epsilon(1e-3));
+  }
+  // With --png both files must exist for a frame to be kept.
+  options.force = false;
+  options.png = true;
+  DirectStepSource source = counting_source(loads);
+  RecordingRenderer renderer;
+  CHECK(run_frame_loop(scene, options, source, renderer).rendered == 2);
+}
+
+TEST_CASE("a frame whose step cannot be read fails alone: exit 5 and the stats list it",
+          "[render_app]") {
+  const fs::path dir = fresh_dir("loop_partial");
+  Scene scene = tiny_scene();
+  std::map<int64_t, int> loads;
+  DirectStepSource source = counting_source(loads, {1});
+  RecordingRenderer renderer;
+  const FrameLoopOptions options = options_for(dir, {0, 1, 2, 1});
+  const FrameLoopResult result = run_frame_loop(scene, options, source, renderer);
+  CHECK(result.rendered == 2);
+  CHECK(result.failed == 2);
+  CHECK(result.exit_code() == ExitCode::partial);
+  CHECK(result.frames[1].status == FrameStatus::failed);
+  CHECK_THAT(result.frames[1].error, Catch::Contains("step_000001.chunk: checksum mismatch"));
+  CHECK(result.frames[1].error_code == ExitCode::corrupt_store);
+  CHECK_FALSE(fs::exists(dir / "f.0001.exr"));
+  CHECK_FALSE(fs::exists(dir / "f.0001.png"));
+  CHECK(fs::exists(dir / "f.0002.exr"));
+
+  const std::string stats_path = (dir / "stats.json").string();
+  write_frame_stats(stats_path, scene, options, result, "run.hvs");
+  std::ifstream in(stats_path);
+  const nlohmann::json stats = nlohmann::json::parse(in);
+  CHECK(stats["failed"] == nlohmann::json::array({1, 3}));
+  CHECK(stats["exit_code"] == 5);
+  CHECK(stats["store"] == "run.hvs");
+  CHECK(stats["method"] == "multi");
+  CHECK(stats["range"] == nlohmann::json::array({0.0, 1.0}));
+  REQUIRE(stats["frames"].size() == 4);
+  CHECK(stats["frames"][0]["status"] == "rendered");
+  CHECK(stats["frames"][0]["step"] == 0);
+  CHECK(stats["frames"][0]["rays"] == 48);
+  CHECK(stats["frames"][0]["nan_samples"] == 3);
+  CHECK(stats["frames"][0]["render_ms"].get<double>() >= 0.0);
+  CHECK(stats["frames"][2]["bytes_read"] == 1002);
+  CHECK(stats["frames"][1]["status"] == "failed");
+  CHECK(stats["frames"][1]["exit_code"] == 4);
+  CHECK_THAT(stats["frames"][1]["error"].get<std::string>(), Catch::Contains("checksum"));
+  CHECK(stats["totals"]["rendered"] == 2);
+  CHECK(stats["totals"]["failed"] == 2);
+  CHECK(stats["totals"]["bytes_read"] == 1000 + 1002);
+  CHECK(stats["totals"]["nan_samples"] == 6);
+  for (const auto& entry : fs::directory_iterator(dir))  // no temporary file left behind
+    CHECK(entry.path().filename().string().find(".tmp-") == std::string::npos);
+}
+
+TEST_CASE("when no frame can be produced the run exits with the failure's code", "[render_app]") {
+  const fs::path dir = fresh_dir("loop_all_fail");
+  Scene scene = tiny_scene();
+  std::map<int64_t, int> loads;
+  DirectStepSource source = counting_source(loads, {0, 1});
+  RecordingRenderer renderer;
+  const FrameLoopResult result = run_frame_loop(scene, options_for(dir, {0, 1}), source, renderer);
+  CHECK(result.failed == 2);
+  CHECK(result.exit_code() == ExitCode::corrupt_store);
+  CHECK(renderer.set_steps.empty());
+}
