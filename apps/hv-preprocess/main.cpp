@@ -1,14 +1,100 @@
 // hv-preprocess: Preprocess a hybrid-grid time series into a chunked store.
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
 #include <CLI/CLI.hpp>
 
 #include "core/cli.h"
 #include "core/error.h"
+#include "core/parse.h"
+#include "io/preprocess.h"
+#include "io/vtk_series.h"
+
+namespace {
+
+std::vector<std::string> split_list(const std::string& text) {
+  std::vector<std::string> items;
+  size_t start = 0;
+  while (start <= text.size()) {
+    const size_t comma = text.find(',', start);
+    const std::string item =
+        text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    if (!item.empty()) items.push_back(item);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return items;
+}
+
+int list_fields_of(const std::string& series_path) {
+  const hv::Series series = hv::open_series(series_path);
+  std::printf("%-32s %-6s %-10s %s\n", "field", "data", "components", "where");
+  for (const hv::FieldInfo& f : hv::list_fields(series, 0)) {
+    std::string where = f.near_body ? "near-body" : "";
+    if (f.amr) where += where.empty() ? "amr" : ", amr";
+    std::printf("%-32s %-6s %-10d %s\n", f.name.c_str(), hv::association_name(f.association),
+                f.components, where.c_str());
+  }
+  return 0;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"Preprocess a hybrid-grid time series into a chunked store", "hv-preprocess"};
   hv::CommonOptions common;
   hv::add_common_options(app, common);
+  std::string series_path, output, steps, fields, magnitudes, compress = "none";
+  bool resume = false, force = false, list = false, skip_unsupported = false;
+  int kd_leaf_cells = 16, in_flight = 0;
+  // Checked in the body, so that CLI11 reports an unknown flag before a missing positional.
+  app.add_option("series", series_path, "The series (.pvd)");
+  app.add_option("-o,--output", output, "The store directory to write (e.g. run.hvs)");
+  app.add_option("--steps", steps, "Source steps to store, e.g. 0-263:1 (default: all)");
+  app.add_option("--fields", fields, "Comma-separated scalar fields (default: all scalars)");
+  app.add_option("--magnitudes", magnitudes,
+                 "Comma-separated vector fields stored as <name>_magnitude");
+  auto* resume_flag =
+      app.add_flag("--resume", resume, "Keep the chunks that verify, redo the rest");
+  app.add_flag("--force", force, "Overwrite an existing store")->excludes(resume_flag);
+  app.add_option("--kd-leaf-cells", kd_leaf_cells,
+                 "KD stage 2 splits leaves until fewer tetrahedra than this remain")
+      ->check(CLI::Range(2, 1 << 30));
+  app.add_option("--compress", compress, "Section codec")->check(CLI::IsMember({"zstd", "none"}));
+  app.add_option("--in-flight", in_flight, "Steps in memory at once (0: min(threads, 3))")
+      ->check(CLI::Range(0, 64));
+  app.add_flag("--list-fields", list, "List the fields of the series and exit");
+  app.add_flag("--skip-unsupported-cells", skip_unsupported,
+               "Drop cells of unsupported types instead of rejecting the input");
   return hv::run_app(app, common, argc, argv, [&]() -> int {
-    hv::fail(hv::ExitCode::runtime, "hv-preprocess: this tool's processing is not in this build");
+    if (series_path.empty()) hv::fail(hv::ExitCode::usage, "the series (.pvd) is required");
+    if (list) return list_fields_of(series_path);
+    if (output.empty())
+      hv::fail(hv::ExitCode::usage, "-o/--output: the store directory is required");
+    hv::PreprocessOptions options;
+    options.series_path = series_path;
+    options.output = output;
+    options.steps = steps;
+    options.import.fields = split_list(fields);
+    options.import.magnitudes = split_list(magnitudes);
+    options.import.skip_unsupported_cells = skip_unsupported;
+    options.settings.kd_leaf_cells = kd_leaf_cells;
+    options.codec = compress == "zstd" ? hv::Codec::zstd : hv::Codec::none;
+    options.mode = resume ? hv::StoreOpenMode::resume
+                          : (force ? hv::StoreOpenMode::force : hv::StoreOpenMode::fresh);
+    options.steps_in_flight = in_flight;
+    options.progress = common.progress_mode();
+    // Failure injection for the tests: a real SIGKILL after N chunks (nothing is cleaned up).
+    if (const char* kill_after = std::getenv("HV_TEST_KILL_AFTER_CHUNKS")) {
+      const uint64_t limit = std::strtoull(kill_after, nullptr, 10);
+      options.after_chunk = [limit](uint64_t written) {
+        if (written >= limit) std::raise(SIGKILL);
+      };
+    }
+    hv::preprocess_series(options);
+    return 0;
   });
 }

@@ -6,17 +6,6 @@
 
 namespace hv {
 
-std::vector<KdNode> graft_kd_stage2(const KdStage1& stage1, const KdStage2& stage2) {
-  std::vector<KdNode> nodes = stage1.nodes;
-  HV_CHECK(stage2.grafted_leaves.size() == stage2.grafted_roots.size());
-  for (size_t i = 0; i < stage2.grafted_leaves.size(); ++i) {
-    HV_CHECK(stage2.grafted_leaves[i] < nodes.size());
-    nodes[stage2.grafted_leaves[i]] = stage2.grafted_roots[i];
-  }
-  nodes.insert(nodes.end(), stage2.nodes.begin(), stage2.nodes.end());
-  return nodes;
-}
-
 HostStep assemble_host_step(const StepProduct& product, size_t variable,
                             const std::string& field_name, bool gradients, bool kd_stage2) {
   HV_CHECK(variable < product.variables.size());
@@ -63,7 +52,7 @@ HostStep assemble_host_step(const StepProduct& product, size_t variable,
   step.patches = var.patches;
   step.amr_values = var.amr_values;
   step.kd_nodes =
-      kd_stage2 ? graft_kd_stage2(product.kd_stage1, product.kd_stage2) : product.kd_stage1.nodes;
+      kd_stage2 ? combine_kd_stages(product.kd_stage1, product.kd_stage2) : product.kd_stage1.nodes;
   step.domain = product.domain;
   step.value_min = var.value_min;
   step.value_max = var.value_max;

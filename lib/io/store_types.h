@@ -83,11 +83,6 @@ struct StepNeeds {
   bool kd_stage2 = true;
 };
 
-// The combined tree, as kdtree/kd_build.h's combine_kd_stages() defines it: each grafted
-// stage-1 leaf replaced by its subtree root, the stage-2 nodes appended (their child offsets
-// are absolute). Kept here so that reading a store does not need the KD builder.
-std::vector<KdNode> graft_kd_stage2(const KdStage1& stage1, const KdStage2& stage2);
-
 // Global ids: vertices and tets of block b follow those of blocks 0..b-1.
 // `variable` indexes product.variables.
 HostStep assemble_host_step(const StepProduct& product, size_t variable,
