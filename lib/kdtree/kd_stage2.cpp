@@ -17,25 +17,34 @@ namespace {
 
 constexpr int kMaxDepth = 48;                   // per stage-2 subtree; float splits run out first
 constexpr int64_t kParallelCentroids = 100000;  // subtrees at least this big build in parallel
+constexpr int64_t kSampledMedian = 1024;        // above this count the split is a sampled median
+constexpr int kMaxMedianSample = 511;
+
+// A tetrahedron's centroid with its id: the build permutes these in place, so the median
+// searches read memory in order instead of chasing ids into a centroid table.
+struct Item {
+  Vec3f centroid;
+  int32_t tet;
+};
+static_assert(sizeof(Item) == 16);
 
 struct Stage2Builder {
-  const std::vector<Vec3f>& centroids;
   int leaf_cells;
 
   // A subtree over tets [first, last), root at index 0, children by local index.
-  std::vector<KdNode> build(const Box3f& box, int32_t* first, int32_t* last, uint32_t patch,
+  std::vector<KdNode> build(const Box3f& box, Item* first, Item* last, uint32_t patch,
                             int depth) const {
     std::vector<KdNode> out(1);
     build_into(out, 0, box, first, last, patch, depth);
     return out;
   }
 
-  void build_into(std::vector<KdNode>& out, size_t slot, const Box3f& box, int32_t* first,
-                  int32_t* last, uint32_t patch, int depth) const {
+  void build_into(std::vector<KdNode>& out, size_t slot, const Box3f& box, Item* first, Item* last,
+                  uint32_t patch, int depth) const {
     const int64_t count = last - first;
     int axis = -1;
     float split = 0.0f;
-    int32_t* middle = nullptr;
+    Item* middle = nullptr;
     if (count >= leaf_cells && depth < kMaxDepth)
       choose_split(box, first, last, axis, split, middle);
     if (axis < 0) {
@@ -76,45 +85,73 @@ struct Stage2Builder {
     build_into(out, children + 1, right_box, middle, last, patch, depth + 1);
   }
 
-  // Median of the centroids on the axis where they spread most, inside the node's box; both
-  // sides non-empty, or no split (axis stays -1).
-  void choose_split(const Box3f& box, int32_t* first, int32_t* last, int& axis, float& split,
-                    int32_t*& middle) const {
-    Box3f spread;
-    for (int32_t* t = first; t != last; ++t) spread.extend(centroids[static_cast<size_t>(*t)]);
-    const Vec3f size = spread.size();
+  // A median split of the centroids, on the node box's widest axis first (no pass over the
+  // centroids to choose it); when that axis cannot separate them (a flat or clustered set),
+  // on the axis where they spread most. Both sides non-empty, or no split (axis stays -1).
+  void choose_split(const Box3f& box, Item* first, Item* last, int& axis, float& split,
+                    Item*& middle) const {
+    const Vec3f extent = box.size();
     int widest = 0;
+    for (int a = 1; a < 3; ++a)
+      if (extent[a] > extent[widest]) widest = a;
+    if (split_on(box, widest, median(first, last, widest), first, last, axis, split, middle))
+      return;
+    Box3f spread;
+    for (Item* t = first; t != last; ++t) spread.extend(t->centroid);
+    const Vec3f size = spread.size();
+    widest = 0;
     for (int a = 1; a < 3; ++a)
       if (size[a] > size[widest]) widest = a;
     if (!(size[widest] > 0.0f)) return;  // all centroids coincide
-    auto coord = [&](int32_t t) { return centroids[static_cast<size_t>(t)][widest]; };
-    int32_t* mid = first + (last - first) / 2;
-    std::nth_element(first, mid, last, [&](int32_t a, int32_t b) { return coord(a) < coord(b); });
-    float plane = coord(*mid);
-    auto below = [&](int32_t t) { return coord(t) < plane; };
-    int32_t* cut = std::partition(first, last, below);
-    if (cut == first) {
-      // Many centroids equal the median: split halfway through their spread instead.
-      plane = 0.5f * (spread.lo[widest] + spread.hi[widest]);
-      if (!(plane > spread.lo[widest])) plane = spread.hi[widest];
-      cut = std::partition(first, last, below);
-    }
-    if (cut == first || cut == last) return;
-    if (!(plane > box.lo[widest] && plane < box.hi[widest])) return;  // centroids outside
-    axis = widest;
-    split = plane;
-    middle = cut;
+    if (split_on(box, widest, median(first, last, widest), first, last, axis, split, middle))
+      return;
+    // Many centroids equal the median: split halfway through their spread instead.
+    float plane = 0.5f * (spread.lo[widest] + spread.hi[widest]);
+    if (!(plane > spread.lo[widest])) plane = spread.hi[widest];
+    split_on(box, widest, plane, first, last, axis, split, middle);
   }
 
-  int32_t start_tet(const Box3f& box, const int32_t* first, const int32_t* last) const {
+  static float median(Item* first, Item* last, int a) {
+    auto coord = [a](const Item& t) { return t.centroid[a]; };
+    const int64_t count = last - first;
+    if (count > kSampledMedian) {
+      // The median of an even sample: near enough to balance, and a pass cheaper than an
+      // exact selection over millions of centroids.
+      const int samples = count > 64 * kMaxMedianSample ? kMaxMedianSample : 127;
+      float sample[kMaxMedianSample];
+      for (int i = 0; i < samples; ++i)
+        sample[i] = coord(first[(count * (2 * i + 1)) / (2 * samples)]);
+      std::nth_element(sample, sample + samples / 2, sample + samples);
+      return sample[samples / 2];
+    }
+    Item* mid = first + count / 2;
+    std::nth_element(first, mid, last,
+                     [&](const Item& l, const Item& r) { return coord(l) < coord(r); });
+    return coord(*mid);
+  }
+
+  // Partitions at `plane` (below goes left, as the traversal does); true when both sides
+  // hold centroids and the plane lies inside the node.
+  static bool split_on(const Box3f& box, int a, float plane, Item* first, Item* last, int& axis,
+                       float& split, Item*& middle) {
+    if (!(plane > box.lo[a] && plane < box.hi[a])) return false;
+    Item* cut = std::partition(first, last, [&](const Item& t) { return t.centroid[a] < plane; });
+    if (cut == first || cut == last) return false;
+    axis = a;
+    split = plane;
+    middle = cut;
+    return true;
+  }
+
+  int32_t start_tet(const Box3f& box, const Item* first, const Item* last) const {
     const Vec3f centre = box.center();
     int32_t best = -1;
     float best_d2 = 0.0f;
-    for (const int32_t* t = first; t != last; ++t) {
-      const Vec3f d = centroids[static_cast<size_t>(*t)] - centre;
+    for (const Item* t = first; t != last; ++t) {
+      const Vec3f d = t->centroid - centre;
       const float d2 = dot(d, d);
       if (best < 0 || d2 < best_d2) {
-        best = *t;
+        best = t->tet;
         best_d2 = d2;
       }
     }
@@ -188,18 +225,20 @@ KdStage2 build_kd_stage2(const KdStage1& stage1, Span<const Vec3f> vertices, Spa
   std::vector<int64_t> start(node_count + 1, 0);
   for (uint32_t leaf : leaf_of) ++start[leaf + 1];
   for (size_t n = 0; n < node_count; ++n) start[n + 1] += start[n];
-  std::vector<int32_t> order(tets.size());
+  std::vector<Item> order(tets.size());
   {
     std::vector<int64_t> fill(start.begin(), start.end() - 1);
     for (size_t t = 0; t < tets.size(); ++t)
-      order[static_cast<size_t>(fill[leaf_of[t]]++)] = static_cast<int32_t>(t);
+      order[static_cast<size_t>(fill[leaf_of[t]]++)] = {centroids[t], static_cast<int32_t>(t)};
   }
+  centroids.clear();
+  centroids.shrink_to_fit();
   std::vector<Box3f> boxes(node_count);
   leaf_boxes(stage1.nodes, 0, stage1.domain, boxes);
 
   for (uint32_t n = 0; n < node_count; ++n)
     if (stage1.nodes[n].is_leaf() && start[n + 1] > start[n]) stage2.grafted_leaves.push_back(n);
-  const Stage2Builder builder{centroids, leaf_cells};
+  const Stage2Builder builder{leaf_cells};
   std::vector<std::vector<KdNode>> subtrees(stage2.grafted_leaves.size());
   parallel_for(0, static_cast<int64_t>(subtrees.size()), [&](int64_t g) {
     const uint32_t leaf = stage2.grafted_leaves[static_cast<size_t>(g)];

@@ -21,11 +21,12 @@ constexpr int kTetFace[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
 constexpr int kMaxListed = 6;  // tetrahedra named in an error message
 
 // A face within its bucket (the bucket is the face's smallest vertex): the other two vertex
-// ids, sorted, and the face's reference tet * 4 + face.
+// ids, sorted, and the face's reference tet * 4 + face (12 bytes, so buckets sort in place
+// without going back to the tetrahedra).
 struct FaceEntry {
   int32_t mid;
   int32_t high;
-  int64_t ref;
+  int32_t ref;
   bool operator<(const FaceEntry& o) const {
     if (mid != o.mid) return mid < o.mid;
     if (high != o.high) return high < o.high;
@@ -46,6 +47,8 @@ void sorted_face(const Tet& tet, int face, int32_t out[3]) {
 std::vector<TetNeighbors> build_connectivity(const std::vector<Tet>& tets, uint64_t vertex_count,
                                              const std::string& where) {
   const auto tet_count = static_cast<int64_t>(tets.size());
+  if (tets.size() >= (size_t(1) << 29))
+    fail(ExitCode::invalid_input, "{}: {} tetrahedra; at most 2^29 per block", where, tets.size());
   std::vector<TetNeighbors> neighbors(tets.size(), TetNeighbors{{-1, -1, -1, -1}});
   if (tets.empty()) return neighbors;
 
@@ -91,7 +94,7 @@ std::vector<TetNeighbors> build_connectivity(const std::vector<Tet>& tets, uint6
     bucket_start[v + 1] = bucket_start[v] + bucket_fill[v].load(std::memory_order_relaxed);
     bucket_fill[v].store(bucket_start[v], std::memory_order_relaxed);
   }
-  std::vector<int64_t> refs(static_cast<size_t>(bucket_start[vertex_count]));
+  std::vector<FaceEntry> faces(static_cast<size_t>(bucket_start[vertex_count]));
   parallel_for(
       0, tet_count,
       [&](int64_t t) {
@@ -100,7 +103,7 @@ std::vector<TetNeighbors> build_connectivity(const std::vector<Tet>& tets, uint6
           sorted_face(tets[static_cast<size_t>(t)], f, face);
           const int64_t slot =
               bucket_fill[static_cast<size_t>(face[0])].fetch_add(1, std::memory_order_relaxed);
-          refs[static_cast<size_t>(slot)] = t * 4 + f;
+          faces[static_cast<size_t>(slot)] = {face[1], face[2], static_cast<int32_t>(t * 4 + f)};
         }
       },
       4096);
@@ -117,22 +120,15 @@ std::vector<TetNeighbors> build_connectivity(const std::vector<Tet>& tets, uint6
         const int64_t begin = bucket_start[static_cast<size_t>(v)];
         const int64_t end = bucket_start[static_cast<size_t>(v) + 1];
         if (end - begin < 2) return;
-        thread_local std::vector<FaceEntry> entries;
-        entries.clear();
-        for (int64_t i = begin; i < end; ++i) {
-          const int64_t ref = refs[static_cast<size_t>(i)];
-          int32_t face[3];
-          sorted_face(tets[static_cast<size_t>(ref / 4)], static_cast<int>(ref % 4), face);
-          entries.push_back({face[1], face[2], ref});
-        }
-        std::sort(entries.begin(), entries.end());
-        for (size_t i = 0; i < entries.size();) {
+        FaceEntry* entries = faces.data() + begin;
+        const auto size = static_cast<size_t>(end - begin);
+        std::sort(entries, entries + size);
+        for (size_t i = 0; i < size;) {
           size_t j = i + 1;
-          while (j < entries.size() && entries[j].mid == entries[i].mid &&
-                 entries[j].high == entries[i].high)
+          while (j < size && entries[j].mid == entries[i].mid && entries[j].high == entries[i].high)
             ++j;
           if (j - i == 2) {
-            const int64_t a = entries[i].ref, b = entries[i + 1].ref;
+            const int32_t a = entries[i].ref, b = entries[i + 1].ref;
             neighbors[static_cast<size_t>(a / 4)].n[a % 4] = static_cast<int32_t>(b / 4);
             neighbors[static_cast<size_t>(b / 4)].n[b % 4] = static_cast<int32_t>(a / 4);
           } else if (j - i > 2) {

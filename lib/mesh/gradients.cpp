@@ -11,9 +11,6 @@ namespace hv {
 
 namespace {
 
-// The six edges of a tetrahedron.
-constexpr int kTetEdge[6][2] = {{0, 1}, {0, 2}, {0, 3}, {1, 2}, {1, 3}, {2, 3}};
-
 // A fit is trusted when the normal matrix of the unit edge directions is well conditioned:
 // det / (trace / 3)^3 is 1 for an isotropic neighbourhood and 0 for a planar one.
 constexpr double kMinIsotropy = 1e-3;
@@ -68,8 +65,9 @@ struct Fit {
 
 }  // namespace
 
-// Each tetrahedron contributes its edges to the lower vertex only (6 entries per tetrahedron
-// instead of 12); after a per-vertex sort and unique, the edge list is mirrored into the CSR.
+// Each tetrahedron writes its other three vertices into each vertex's bucket (a counting
+// sort with one atomic per tetrahedron corner); each bucket is then sorted and deduplicated in
+// place and the unique runs are compacted into the CSR.
 VertexAdjacency build_vertex_adjacency(const std::vector<Tet>& tets, uint64_t vertex_count) {
   const auto tet_count = static_cast<int64_t>(tets.size());
   for (const Tet& t : tets)
@@ -77,20 +75,13 @@ VertexAdjacency build_vertex_adjacency(const std::vector<Tet>& tets, uint64_t ve
       HV_CHECK_MSG(v >= 0 && static_cast<uint64_t>(v) < vertex_count,
                    "tetrahedron vertex {} outside [0, {})", v, vertex_count);
 
-  std::vector<std::atomic<int64_t>> fill(vertex_count + 1);
+  std::vector<std::atomic<int64_t>> fill(vertex_count);
   for (auto& f : fill) f.store(0, std::memory_order_relaxed);
-  auto for_each_edge = [&](const Tet& t, auto&& fn) {
-    for (const auto& e : kTetEdge) {
-      const int32_t a = t.v[e[0]], b = t.v[e[1]];
-      if (a != b) fn(std::min(a, b), std::max(a, b));
-    }
-  };
   parallel_for(
       0, tet_count,
       [&](int64_t t) {
-        for_each_edge(tets[static_cast<size_t>(t)], [&](int32_t lo, int32_t) {
-          fill[static_cast<size_t>(lo)].fetch_add(1, std::memory_order_relaxed);
-        });
+        for (int32_t v : tets[static_cast<size_t>(t)].v)
+          fill[static_cast<size_t>(v)].fetch_add(3, std::memory_order_relaxed);
       },
       4096);
   std::vector<int64_t> start(vertex_count + 1, 0);
@@ -98,69 +89,48 @@ VertexAdjacency build_vertex_adjacency(const std::vector<Tet>& tets, uint64_t ve
     start[v + 1] = start[v] + fill[v].load(std::memory_order_relaxed);
     fill[v].store(start[v], std::memory_order_relaxed);
   }
-  std::vector<int32_t> upper(static_cast<size_t>(start[vertex_count]));
+  std::vector<int32_t> all(static_cast<size_t>(start[vertex_count]));
   parallel_for(
       0, tet_count,
       [&](int64_t t) {
-        for_each_edge(tets[static_cast<size_t>(t)], [&](int32_t lo, int32_t hi) {
-          const int64_t slot =
-              fill[static_cast<size_t>(lo)].fetch_add(1, std::memory_order_relaxed);
-          upper[static_cast<size_t>(slot)] = hi;
-        });
+        const Tet& tet = tets[static_cast<size_t>(t)];
+        for (int i = 0; i < 4; ++i) {
+          const auto v = static_cast<size_t>(tet.v[i]);
+          auto slot = static_cast<size_t>(fill[v].fetch_add(3, std::memory_order_relaxed));
+          for (int j = 0; j < 4; ++j)
+            if (j != i) all[slot++] = tet.v[j];
+        }
       },
       4096);
+  fill.clear();
+  fill.shrink_to_fit();
 
-  // Unique higher neighbours per vertex, then the degree of each vertex in both directions.
+  // Sorted, unique neighbours per vertex (a repeated vertex in a degenerate tetrahedron would
+  // name the vertex itself: dropped).
   std::vector<int64_t> unique_count(vertex_count, 0);
   parallel_for(
       0, static_cast<int64_t>(vertex_count),
       [&](int64_t v) {
-        auto first = upper.begin() + start[static_cast<size_t>(v)];
-        auto last = upper.begin() + start[static_cast<size_t>(v) + 1];
+        auto first = all.begin() + start[static_cast<size_t>(v)];
+        auto last = all.begin() + start[static_cast<size_t>(v) + 1];
         std::sort(first, last);
-        unique_count[static_cast<size_t>(v)] = std::unique(first, last) - first;
-      },
-      1024);
-  std::vector<std::atomic<int64_t>>& degree = fill;
-  for (auto& d : degree) d.store(0, std::memory_order_relaxed);
-  parallel_for(
-      0, static_cast<int64_t>(vertex_count),
-      [&](int64_t v) {
-        const int64_t s = start[static_cast<size_t>(v)];
-        degree[static_cast<size_t>(v)].fetch_add(unique_count[static_cast<size_t>(v)],
-                                                 std::memory_order_relaxed);
-        for (int64_t i = 0; i < unique_count[static_cast<size_t>(v)]; ++i)
-          degree[static_cast<size_t>(upper[static_cast<size_t>(s + i)])].fetch_add(
-              1, std::memory_order_relaxed);
+        last = std::unique(first, last);
+        last = std::remove(first, last, static_cast<int32_t>(v));
+        unique_count[static_cast<size_t>(v)] = last - first;
       },
       1024);
 
   VertexAdjacency adjacency;
   adjacency.offsets.assign(vertex_count + 1, 0);
-  for (uint64_t v = 0; v < vertex_count; ++v) {
-    adjacency.offsets[v + 1] = adjacency.offsets[v] + degree[v].load(std::memory_order_relaxed);
-    degree[v].store(adjacency.offsets[v], std::memory_order_relaxed);
-  }
+  for (uint64_t v = 0; v < vertex_count; ++v)
+    adjacency.offsets[v + 1] = adjacency.offsets[v] + unique_count[v];
   adjacency.ids.resize(static_cast<size_t>(adjacency.offsets[vertex_count]));
   parallel_for(
       0, static_cast<int64_t>(vertex_count),
       [&](int64_t v) {
-        const int64_t s = start[static_cast<size_t>(v)];
-        for (int64_t i = 0; i < unique_count[static_cast<size_t>(v)]; ++i) {
-          const int32_t w = upper[static_cast<size_t>(s + i)];
-          adjacency.ids[static_cast<size_t>(
-              degree[static_cast<size_t>(v)].fetch_add(1, std::memory_order_relaxed))] = w;
-          adjacency.ids[static_cast<size_t>(degree[static_cast<size_t>(w)].fetch_add(
-              1, std::memory_order_relaxed))] = static_cast<int32_t>(v);
-        }
-      },
-      1024);
-  // Sorted lists make the result independent of thread timing.
-  parallel_for(
-      0, static_cast<int64_t>(vertex_count),
-      [&](int64_t v) {
-        std::sort(adjacency.ids.begin() + adjacency.offsets[static_cast<size_t>(v)],
-                  adjacency.ids.begin() + adjacency.offsets[static_cast<size_t>(v) + 1]);
+        const auto from = all.begin() + start[static_cast<size_t>(v)];
+        std::copy(from, from + unique_count[static_cast<size_t>(v)],
+                  adjacency.ids.begin() + adjacency.offsets[static_cast<size_t>(v)]);
       },
       1024);
   return adjacency;
