@@ -17,6 +17,11 @@ if(TARGET hv_io AND NOT "${HV_XXHASH_INCLUDE}" STREQUAL "/usr/include")
 endif()
 
 hv_library(hv_stream stream PUBLIC hv_io)
+if(HV_HAVE_CUDA AND TARGET hv_stream)
+  # The host cache level page-locks its buffers with cudaHostAlloc when CUDA is built.
+  target_compile_definitions(hv_stream PRIVATE HV_WITH_CUDA=1)
+  target_link_libraries(hv_stream PRIVATE CUDA::cudart)
+endif()
 
 set(_render_deps hv_stream tomlplusplus::tomlplusplus)
 if(HV_HAVE_CUDA)

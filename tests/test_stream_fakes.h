@@ -1,0 +1,108 @@
+// Fakes for the stream tests: steps of chosen sizes whose values name their step, a loader
+// with a delay and injected failures, and a device level that "uploads" into host memory.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <cstring>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <stdexcept>
+#include <thread>
+#include <vector>
+
+#include "core/error.h"
+#include "core/host_step.h"
+#include "stream/device_level.h"
+#include "stream/step_cache.h"
+
+namespace hv::test {
+
+// A step with `value_count` vertex values, each equal to the step index, so a view proves
+// which step it holds; packed it takes value_count * 4 bytes rounded up to 256.
+inline HostStep make_fake_step(int64_t step, uint64_t value_count) {
+  HostStep host;
+  host.step_index = step;
+  host.time = 0.5 * static_cast<double>(step);
+  host.field = "pressure";
+  host.vertex_values.assign(value_count, static_cast<float>(step));
+  host.value_min = host.value_max = static_cast<float>(step);
+  return host;
+}
+
+struct FakeLoader {
+  std::function<uint64_t(int64_t)> value_count = [](int64_t) { return uint64_t{1024}; };
+  std::chrono::microseconds delay{0};
+  std::set<int64_t> corrupt;  // these steps throw corrupt_store
+  std::atomic<int> calls{0};
+
+  StepLoader loader() {
+    return [this](int64_t step, LoadTimes& times) {
+      ++calls;
+      if (delay.count() > 0) std::this_thread::sleep_for(delay);
+      if (corrupt.count(step)) {
+        fail(ExitCode::corrupt_store,
+             "run.hvs/step_{:04d}.chunk: section 'values' fails its checksum", step);
+      }
+      HostStep host = make_fake_step(step, value_count(step));
+      times.bytes_read = host.bytes();
+      times.read_s = 1e-3;
+      times.decompress_s = 2e-3;
+      return host;
+    };
+  }
+};
+
+// "Device" memory is host memory here; a view into it is checked against the buffer's range.
+class FakeDeviceStep : public DeviceStep {
+ public:
+  FakeDeviceStep(const PackedStep& step, std::chrono::microseconds delay)
+      : memory_(step.bytes()), view_(), bytes_(step.bytes()), delay_(delay) {
+    if (step.bytes() > 0) std::memcpy(memory_.data(), step.buffer.data(), step.bytes());
+    view_ = step.view_at(memory_.data());
+  }
+  void wait() override {
+    if (delay_.count() > 0) std::this_thread::sleep_for(delay_);
+  }
+  StepView view() const override { return view_; }
+  uint64_t bytes() const override { return bytes_; }
+  const std::byte* begin() const { return memory_.data(); }
+  const std::byte* end() const { return memory_.data() + memory_.size(); }
+
+ private:
+  std::vector<std::byte> memory_;
+  StepView view_;
+  uint64_t bytes_;
+  std::chrono::microseconds delay_;
+};
+
+class FakeDeviceLevel : public DeviceLevel {
+ public:
+  explicit FakeDeviceLevel(uint64_t free_bytes, std::chrono::microseconds delay = {})
+      : free_(free_bytes), delay_(delay) {}
+  std::unique_ptr<DeviceStep> upload(const PackedStep& step) override {
+    ++uploads;
+    return std::make_unique<FakeDeviceStep>(step, delay_);
+  }
+  uint64_t free_bytes() const override { return free_; }
+  std::string name() const override { return "fake device"; }
+  std::atomic<int> uploads{0};
+
+ private:
+  uint64_t free_;
+  std::chrono::microseconds delay_;
+};
+
+inline std::vector<int64_t> events_of(const std::vector<CacheEvent>& events,
+                                      CacheEvent::Kind kind) {
+  std::vector<int64_t> steps;
+  for (const CacheEvent& event : events) {
+    if (event.kind == kind) steps.push_back(event.step);
+  }
+  return steps;
+}
+
+}  // namespace hv::test
