@@ -57,7 +57,7 @@ struct FakeLoader {
 };
 
 // "Device" memory is host memory here; a view into it is checked against the buffer's range.
-class FakeDeviceStep : public DeviceStep {
+class FakeDeviceStep : public DeviceUpload {
  public:
   FakeDeviceStep(const PackedStep& step, std::chrono::microseconds delay)
       : memory_(step.bytes()), view_(), bytes_(step.bytes()), delay_(delay) {
@@ -83,7 +83,7 @@ class FakeDeviceLevel : public DeviceLevel {
  public:
   explicit FakeDeviceLevel(uint64_t free_bytes, std::chrono::microseconds delay = {})
       : free_(free_bytes), delay_(delay) {}
-  std::unique_ptr<DeviceStep> upload(const PackedStep& step) override {
+  std::unique_ptr<DeviceUpload> upload(const PackedStep& step) override {
     ++uploads;
     return std::make_unique<FakeDeviceStep>(step, delay_);
   }

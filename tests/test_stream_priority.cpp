@@ -57,6 +57,11 @@ TEST_CASE("with a schedule steps come in the order the frames need them", "[stre
   CHECK(priority.urgency(1, 3) == kNeverNeeded);
   CHECK(priority.urgency(6, 0) == kNeverNeeded);
   CHECK(priority.step_of_frame(3) == 4);
+  // Frames already rendered are skipped: their steps are not fetched for them.
+  const StepPriority skipping = StepPriority::for_schedule({kSkippedFrame, 2, kSkippedFrame, 0}, 3);
+  CHECK(order_from(skipping, 0) == std::vector<int64_t>{2, 0});
+  CHECK(skipping.urgency(1, 0) == kNeverNeeded);
+  CHECK(skipping.urgency(0, 0) == 3);
   try {
     StepPriority::for_schedule({0, 1, 9}, 5);
     FAIL("a scheduled step outside the store was accepted");

@@ -5,10 +5,10 @@
 // Contract for an implementation:
 //  - upload() starts copying `step.buffer` (pinned host memory) into one device allocation of
 //    step.bytes() on the backend's copy stream, records an event after the copy and returns at
-//    once; `step` stays alive and unchanged until the returned DeviceStep's wait() has returned.
-//  - DeviceStep::wait() blocks until that event has completed (cudaEventSynchronize), and throws
+//    once; `step` stays alive and unchanged until the returned DeviceUpload's wait() has returned.
+//  - DeviceUpload::wait() blocks until that event has completed (cudaEventSynchronize), and throws
 //    hv::Error on a failed copy. view() is step.view_at(device pointer): valid on the device
-//    after wait(). Destroying the DeviceStep frees the device memory (the cache does that only
+//    after wait(). Destroying the DeviceUpload frees the device memory (the cache does that only
 //    when no render uses it).
 //  - free_bytes() reports the device's free memory (cudaMemGetInfo), from which --gpu-cache
 //    defaults.
@@ -23,9 +23,9 @@
 
 namespace hv {
 
-class DeviceStep {
+class DeviceUpload {
  public:
-  virtual ~DeviceStep() = default;
+  virtual ~DeviceUpload() = default;
   virtual void wait() = 0;
   virtual StepView view() const = 0;
   virtual uint64_t bytes() const = 0;
@@ -34,7 +34,7 @@ class DeviceStep {
 class DeviceLevel {
  public:
   virtual ~DeviceLevel() = default;
-  virtual std::unique_ptr<DeviceStep> upload(const PackedStep& step) = 0;
+  virtual std::unique_ptr<DeviceUpload> upload(const PackedStep& step) = 0;
   virtual uint64_t free_bytes() const = 0;
   virtual std::string name() const = 0;  // for logs, e.g. "NVIDIA H100 80GB HBM3"
 };

@@ -28,7 +28,7 @@ constexpr size_t kMaxEvents = 1 << 16;
 // `device` and `uploading` too; an upload runs only from a resident host copy.
 struct StepCache::Entry {
   std::shared_ptr<const PackedStep> host;  // L2 copy
-  std::shared_ptr<DeviceStep> device;      // L1 copy, complete
+  std::shared_ptr<DeviceUpload> device;    // L1 copy, complete
   bool loading = false;
   bool uploading = false;
   bool failed = false;
@@ -133,7 +133,9 @@ StepCache::~StepCache() {
 
 StepLease StepCache::acquire_frame(int64_t frame) {
   HV_CHECK_MSG(priority_.has_schedule(), "acquire_frame needs a frame schedule");
-  return acquire(priority_.step_of_frame(frame), frame);
+  const int64_t step = priority_.step_of_frame(frame);
+  HV_CHECK_MSG(step != kSkippedFrame, "frame {} was scheduled as skipped", frame);
+  return acquire(step, frame);
 }
 
 StepLease StepCache::acquire_step(int64_t step) {
@@ -466,7 +468,7 @@ void StepCache::do_upload(std::unique_lock<std::mutex>& lock, int64_t step) {
   const uint64_t bytes = entry.bytes;
   lock.unlock();
   const auto start = Clock::now();
-  std::shared_ptr<DeviceStep> device;
+  std::shared_ptr<DeviceUpload> device;
   std::string error;
   try {
     device = device_->upload(*host);

@@ -117,7 +117,7 @@ class StepLease {
   double time_ = 0.0;
   std::string field_;
   std::shared_ptr<const PackedStep> host_;
-  std::shared_ptr<DeviceStep> device_;
+  std::shared_ptr<DeviceUpload> device_;
 };
 
 class StepCache {

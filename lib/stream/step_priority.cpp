@@ -12,6 +12,7 @@ StepPriority StepPriority::for_schedule(std::vector<int64_t> schedule, int64_t s
   priority.uses_.resize(static_cast<size_t>(std::max<int64_t>(step_count, 0)));
   for (size_t frame = 0; frame < schedule.size(); ++frame) {
     const int64_t step = schedule[frame];
+    if (step == kSkippedFrame) continue;
     if (step < 0 || step >= step_count) {
       fail(ExitCode::usage, "frame {} asks for step {}, but the store has steps 0 to {}", frame,
            step, step_count - 1);
@@ -54,7 +55,7 @@ void StepPriority::for_each_in_order(int64_t position,
     std::vector<char> seen(static_cast<size_t>(step_count_), 0);
     for (int64_t frame = std::max<int64_t>(position, 0); frame < frame_count(); ++frame) {
       const int64_t step = schedule_[static_cast<size_t>(frame)];
-      if (seen[static_cast<size_t>(step)]) continue;
+      if (step == kSkippedFrame || seen[static_cast<size_t>(step)]) continue;
       seen[static_cast<size_t>(step)] = 1;
       if (!visit(step)) return;
     }

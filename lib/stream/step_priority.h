@@ -16,10 +16,13 @@
 namespace hv {
 
 inline constexpr uint64_t kNeverNeeded = UINT64_MAX;
+// A frame of the schedule that will not be rendered (its files exist already): nothing to fetch.
+inline constexpr int64_t kSkippedFrame = -1;
 
 class StepPriority {
  public:
-  // Throws hv::Error(usage) when a scheduled step is outside [0, step_count).
+  // Throws hv::Error(usage) when a scheduled step is outside [0, step_count) and not
+  // kSkippedFrame.
   static StepPriority for_schedule(std::vector<int64_t> schedule, int64_t step_count);
   static StepPriority nearest_first(int64_t step_count);
 

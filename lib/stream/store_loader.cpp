@@ -1,0 +1,19 @@
+#include "stream/store_loader.h"
+
+#include <utility>
+
+namespace hv {
+
+StepLoader make_store_loader(const StoreReader& reader, StepNeeds needs) {
+  return [reader, needs = std::move(needs)](int64_t step, LoadTimes& times) {
+    ReadStats stats;
+    HostStep host = reader.read_step(static_cast<size_t>(step), needs, &stats);
+    times.bytes_read = stats.bytes_read;
+    times.read_s = stats.read_s;
+    times.decompress_s = stats.decompress_s;
+    times.reconstruct_s = stats.reconstruct_s;
+    return host;
+  };
+}
+
+}  // namespace hv
