@@ -1,0 +1,104 @@
+// Ray marching of the off-body AMR grid through the KD-tree leaves (Kähler et al.'s
+// single-pass AMR ray casting, as both of the paper's methods use it): in each leaf the finest
+// patch there is sampled at the step of its level; consecutive samples bound one segment.
+// For the single-pass method a leaf march can also probe, at every sample, whether the point
+// lies in the near-body grid (cell location from the leaf's start tetrahedron).
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+
+#include "core/hostdev.h"
+#include "core/math.h"
+#include "kernels/amr_sample.h"
+#include "kernels/integrate.h"
+#include "kernels/kd_traverse.h"
+#include "kernels/render_params.h"
+#include "kernels/tet_walk.h"
+
+namespace hv {
+
+struct LeafMarch {
+  int32_t cell = -1;  // >= 0: the near-body cell found at t_cell; the march stopped there
+  float t_cell = 0.0f;
+  int32_t patch = -1;    // the leaf's patch, -1 if none
+  int32_t has_prev = 0;  // a sample before t_cell exists (t_prev, s_prev, sh_prev)
+  float t_prev = 0.0f;
+  float s_prev = 0.0f;
+  ShadeTerms sh_prev;
+};
+
+// Marches the leaf over [t_near, t_far]. When start_tet >= 0, sample points at or after
+// probe_from are first located in the near-body grid, and the march stops at the first one
+// inside, leaving the segment that ends there to the caller (it knows where the grid begins).
+HV_HOST_DEVICE inline LeafMarch march_leaf(const RenderParams& params, const Ray& ray, int32_t leaf,
+                                           float t_near, float t_far, int32_t start_tet,
+                                           float probe_from, RayAccum& acc, PixelStats& stats) {
+  const StepView& step = params.step;
+  const KdNode node = step.kd_nodes[leaf];
+  LeafMarch m;
+  const uint32_t patch_id = node.patch_id();
+  m.patch = patch_id != KdNode::kNoPatch && patch_id < step.patches.size()
+                ? static_cast<int32_t>(patch_id)
+                : -1;
+  if (m.patch < 0 && start_tet < 0) return m;  // empty space
+  const bool shading = params.shade.enabled != 0;
+  // Without a patch the samples only probe for the grid: at least four per leaf crossing.
+  const float dt = m.patch >= 0 ? amr_step(params, step.patches[m.patch])
+                                : min_of(params.empty_step, 0.25f * (t_far - t_near));
+  float t = t_near;
+  for (int32_t n = 0; n < params.max_walk_steps; ++n) {
+    const Vec3f p = ray.origin + ray.dir * t;
+    if (start_tet >= 0 && t >= probe_from) {
+      const int32_t cell = locate_by_walk(step, p, start_tet, params.max_walk_steps, stats);
+      if (cell >= 0) {
+        m.cell = cell;
+        m.t_cell = t;
+        return m;
+      }
+    }
+    if (m.patch >= 0) {
+      const AmrPatchView& patch = step.patches[m.patch];
+      const float s = amr_sample(step, patch, p);
+      const ShadeTerms sh =
+          shading ? shade_terms(params.shade, amr_gradient(step, patch, p), ray.dir) : ShadeTerms{};
+      if (m.has_prev) {
+        ++stats.steps;
+        if (!integrate_segment(params, m.s_prev, s, m.sh_prev, sh, m.t_prev, t - m.t_prev, acc)) {
+          ++stats.nan_samples;
+        }
+        if (is_opaque(acc)) return m;
+      }
+      m.has_prev = 1;
+      m.t_prev = t;
+      m.s_prev = s;
+      m.sh_prev = sh;
+    }
+    if (t >= t_far) return m;
+    const float next = min_of(t + dt, t_far);
+    t = next > t ? next : t_far;  // a step below float resolution ends the leaf
+  }
+  ++stats.bound_hits;
+  return m;
+}
+
+// Integrates the AMR grid alone over [t_a, t_b] (multi-pass: between near-body layers).
+HV_HOST_DEVICE inline void march_amr(const RenderParams& params, const Ray& ray, float t_a,
+                                     float t_b, RayAccum& acc, PixelStats& stats) {
+  const StepView& step = params.step;
+  if (step.kd_nodes.empty() || step.patches.empty() || !(t_a < t_b)) return;
+  float t0 = t_a, t1 = t_b;
+  if (!clip_ray_to_box(ray, step.domain, t0, t1)) return;
+  KdTraversal trav;
+  kd_begin(trav, t0, t1);
+  int32_t leaf;
+  float tn, tf;
+  for (int32_t n = 0; n < params.max_walk_steps; ++n) {
+    if (!kd_next_leaf(step.kd_nodes, ray, trav, leaf, tn, tf)) return;
+    march_leaf(params, ray, leaf, tn, tf, -1, INFINITY, acc, stats);
+    if (is_opaque(acc)) return;
+  }
+  ++stats.bound_hits;
+}
+
+}  // namespace hv

@@ -1,0 +1,116 @@
+// The POD parameters of one frame as every per-pixel entry point sees them (DESIGN.md
+// decisions 1 and 2): the step, the camera, the transfer-function table, the shading model and
+// the per-step acceleration structures, all spans and scalars so that the CUDA backend can copy
+// the struct to the device unchanged. Built on the host by lib/render/renderer.cpp.
+#pragma once
+
+#include <cstdint>
+#include <type_traits>
+
+#include "core/hostdev.h"
+#include "core/math.h"
+#include "core/span.h"
+#include "kernels/camera.h"
+#include "kernels/step_view.h"
+
+namespace hv {
+
+// Transfer function as a table of `entries` evenly spaced over [tf_min, tf_min + (count-1) /
+// scale]: entry i = (r, g, b, extinction per unit length) at scalar tf_min + i / scale, linear
+// in between, clamped outside. `scale` = (count - 1) / (tf_max - tf_min).
+struct TfView {
+  Span<const Vec4f> entries;
+  float tf_min = 0.0f;
+  float scale = 1.0f;
+};
+
+// Blinn-Phong parameters (renderer.h Lighting), the light direction resolved to a unit world
+// vector (a headlight already replaced by -forward).
+struct ShadeParams {
+  int32_t enabled = 0;
+  Vec3f light_dir;
+  float ambient = 0.0f, diffuse = 0.0f, specular = 0.0f, shininess = 1.0f;
+};
+
+// Bounding-volume hierarchy node (32 bytes). Leaf (count > 0): items[first .. first+count) of
+// the item index array. Inner (count == 0): children at nodes[first] and nodes[first + 1].
+// Root at index 0; an empty hierarchy has no nodes.
+struct BvhNode {
+  Box3f bounds;
+  int32_t first = 0;
+  int32_t count = 0;
+};
+static_assert(sizeof(BvhNode) == 32);
+
+struct RenderParams {
+  StepView step;
+  CameraView camera;
+  TfView tf;
+  ShadeParams shade;
+  int32_t preintegration = 1;  // 1: exact segment integration; 0: one midpoint sample
+  Vec4f background;            // premultiplied
+
+  // Boundary triangles (multi-pass peeling) and all tetrahedra (reference point location).
+  Span<const BvhNode> boundary_bvh;
+  Span<const int32_t> boundary_items;
+  Span<const BvhNode> tet_bvh;
+  Span<const int32_t> tet_items;
+  // Tetrahedra containing the camera origin, at most one per block (multi-pass starts a
+  // layer at the eye for each: the camera may sit inside near-body blocks).
+  Span<const int32_t> camera_tets;
+
+  // AMR sampling: samples per voxel on level 0 and on the finest level, linear in between.
+  float coarse_samples_per_voxel = 10.0f;
+  float fine_samples_per_voxel = 2.0f;
+  int32_t max_level = 0;
+  // Step of the cell-location probes where a KD leaf has tetrahedra but no AMR patch.
+  float empty_step = 1.0f;
+  float reference_step = 1.0f;
+  // Every walk (cell walking, cell location, KD loop, AMR march) stops after this many steps.
+  int32_t max_walk_steps = 1 << 20;
+};
+static_assert(std::is_trivially_copyable_v<RenderParams>);
+
+// Per-ray counters, summed into FrameStats by the backend.
+struct PixelStats {
+  uint32_t nan_samples = 0;
+  uint32_t steps = 0;
+  uint32_t bound_hits = 0;
+  uint32_t layers = 0;
+};
+
+// Front-to-back compositing state of one ray: premultiplied colour and transmittance, and the
+// ray distance where the opacity first reached one half (for the depth image).
+struct RayAccum {
+  Vec3f color;
+  float transmittance = 1.0f;
+  float depth_t = -1.0f;  // < 0: not reached yet
+};
+
+// Rays stop once less than this fraction of the background would still show through.
+constexpr float kOpaqueTransmittance = 1e-3f;
+
+HV_HOST_DEVICE inline bool is_opaque(const RayAccum& acc) {
+  return acc.transmittance < kOpaqueTransmittance;
+}
+
+// The value written for pixel (px, py): colour over the background, premultiplied, never NaN.
+HV_HOST_DEVICE inline Vec4f finish_pixel(const RenderParams& params, const RayAccum& acc) {
+  const float t = acc.transmittance;
+  Vec4f out{acc.color.x + t * params.background.x, acc.color.y + t * params.background.y,
+            acc.color.z + t * params.background.z, (1.0f - t) + t * params.background.w};
+  if (!std::isfinite(out.x)) out.x = 0.0f;
+  if (!std::isfinite(out.y)) out.y = 0.0f;
+  if (!std::isfinite(out.z)) out.z = 0.0f;
+  if (!std::isfinite(out.w)) out.w = 0.0f;
+  return out;
+}
+
+// View-space depth of the pixel: +infinity when the opacity never reached one half.
+HV_HOST_DEVICE inline float finish_depth(const RenderParams& params, const Ray& ray,
+                                         const RayAccum& acc) {
+  if (acc.depth_t < 0.0f) return INFINITY;
+  return acc.depth_t * dot(ray.dir, params.camera.forward);
+}
+
+}  // namespace hv

@@ -1,0 +1,86 @@
+// The single-pass method (paper Algorithm 2): one traversal of the hybrid KD-tree per ray.
+// AMR leaves are marched; in leaves that hold near-body cells every sample is located in the
+// tetrahedral grid, and the first one inside switches the ray to cell walking until it leaves
+// the block; then the KD stack is repaired to the exit point and the traversal goes on.
+// Improvement over the paper: where the switch happens the ray is walked backwards to the
+// boundary, so the grid is entered where it begins rather than at the next sample.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+
+#include "core/hostdev.h"
+#include "core/math.h"
+#include "kernels/camera.h"
+#include "kernels/ray_amr.h"
+#include "kernels/render_params.h"
+#include "kernels/tet_walk.h"
+
+namespace hv {
+
+HV_HOST_DEVICE inline void single_pass_pixel(const RenderParams& params, int px, int py,
+                                             Vec4f& rgba, float& depth, PixelStats& stats) {
+  const StepView& step = params.step;
+  const Ray ray = camera_ray(params.camera, px, py);
+  RayAccum acc;
+  float t0 = 0.0f, t1 = INFINITY;
+  if (!step.kd_nodes.empty() && clip_ray_to_box(ray, step.domain, t0, t1)) {
+    KdTraversal trav;
+    kd_begin(trav, t0, t1);
+    // After a walk, the exit point itself is not probed again (it lies on the boundary).
+    const float progress = 1e-4f * params.empty_step;
+    float probe_from = t0;
+    int32_t leaf;
+    float tn, tf;
+    int32_t n = 0;
+    for (; n < params.max_walk_steps; ++n) {
+      if (!kd_next_leaf(step.kd_nodes, ray, trav, leaf, tn, tf)) break;
+      const int32_t start_tet = step.has_near_body() ? step.kd_nodes[leaf].child_or_tet : -1;
+      const LeafMarch m = march_leaf(params, ray, leaf, tn, tf, start_tet, probe_from, acc, stats);
+      if (is_opaque(acc)) break;
+      if (m.cell < 0) continue;
+      // Walk back from the located point to where the ray entered the grid (at most to the
+      // previous sample, which was outside).
+      const float t_lo = m.has_prev ? m.t_prev : max_of(tn, probe_from);
+      const Vec3f p = ray.origin + ray.dir * m.t_cell;
+      const Ray back{p, -ray.dir};
+      const BoundaryWalk bw = walk_to_boundary(step, back, m.cell, max_of(m.t_cell - t_lo, 0.0f),
+                                               params.max_walk_steps, stats);
+      float t_entry, s_entry;
+      Vec3f g_entry;
+      int32_t entry_face = -1;
+      if (bw.face >= 0) {
+        t_entry = m.t_cell - bw.t;
+        entry_face = bw.face;
+        tet_face_values(step, bw.tet, bw.exit, s_entry, g_entry);
+      } else {
+        t_entry = m.t_cell - bw.t;
+        tet_point_values(step, bw.tet, ray.origin + ray.dir * t_entry, s_entry, g_entry);
+      }
+      if (m.has_prev && m.patch >= 0 && t_entry > m.t_prev) {
+        const AmrPatchView& patch = step.patches[m.patch];
+        const Vec3f pe = ray.origin + ray.dir * t_entry;
+        const float s = amr_sample(step, patch, pe);
+        const ShadeTerms sh =
+            params.shade.enabled ? shade_terms(params.shade, amr_gradient(step, patch, pe), ray.dir)
+                                 : ShadeTerms{};
+        ++stats.steps;
+        if (!integrate_segment(params, m.s_prev, s, m.sh_prev, sh, m.t_prev, t_entry - m.t_prev,
+                               acc)) {
+          ++stats.nan_samples;
+        }
+      }
+      const WalkResult w = walk_tets(params, ray, bw.tet, entry_face, t_entry, s_entry, g_entry, t1,
+                                     -INFINITY, acc, stats);
+      if (is_opaque(acc) || !w.left_mesh) break;
+      probe_from = w.t_exit + progress;
+      kd_resume_at(trav, leaf, tf, w.t_exit);
+    }
+    if (n == params.max_walk_steps) ++stats.bound_hits;
+    if (trav.overflowed) ++stats.bound_hits;
+  }
+  rgba = finish_pixel(params, acc);
+  depth = finish_depth(params, ray, acc);
+}
+
+}  // namespace hv

@@ -1,0 +1,89 @@
+#include "render/bvh_build.h"
+
+#include <algorithm>
+#include <numeric>
+
+#include "core/error.h"
+
+namespace hv {
+
+namespace {
+
+struct Builder {
+  const std::vector<Box3f>& boxes;
+  std::vector<Vec3f> centers;
+  Bvh bvh;
+
+  void build(int32_t node_index, int32_t begin, int32_t end) {
+    Box3f bounds, centroid_bounds;
+    for (int32_t i = begin; i < end; ++i) {
+      bounds.extend(boxes[bvh.items[i]]);
+      centroid_bounds.extend(centers[bvh.items[i]]);
+    }
+    bvh.nodes[node_index].bounds = bounds;
+    const Vec3f extent = centroid_bounds.size();
+    if (end - begin <= kBvhLeafSize || (extent.x <= 0 && extent.y <= 0 && extent.z <= 0)) {
+      bvh.nodes[node_index].first = begin;
+      bvh.nodes[node_index].count = end - begin;
+      return;
+    }
+    const int axis =
+        extent.x >= extent.y && extent.x >= extent.z ? 0 : (extent.y >= extent.z ? 1 : 2);
+    const int32_t mid = begin + (end - begin) / 2;
+    std::nth_element(bvh.items.begin() + begin, bvh.items.begin() + mid, bvh.items.begin() + end,
+                     [&](int32_t a, int32_t b) { return centers[a][axis] < centers[b][axis]; });
+    const int32_t left = static_cast<int32_t>(bvh.nodes.size());
+    bvh.nodes.emplace_back();
+    bvh.nodes.emplace_back();
+    bvh.nodes[node_index].first = left;
+    bvh.nodes[node_index].count = 0;
+    build(left, begin, mid);
+    build(left + 1, mid, end);
+  }
+};
+
+Box3f padded(Box3f box, float relative) {
+  const Vec3f size = box.size();
+  const float pad = relative * max_of(size.x, max_of(size.y, size.z)) + 1e-30f;
+  box.lo -= Vec3f{pad, pad, pad};
+  box.hi += Vec3f{pad, pad, pad};
+  return box;
+}
+
+}  // namespace
+
+Bvh build_bvh(const std::vector<Box3f>& boxes) {
+  HV_CHECK(boxes.size() < (uint64_t(1) << 31));
+  Builder builder{boxes, {}, {}};
+  if (boxes.empty()) return {};
+  builder.centers.reserve(boxes.size());
+  for (const Box3f& b : boxes) builder.centers.push_back(b.center());
+  builder.bvh.items.resize(boxes.size());
+  std::iota(builder.bvh.items.begin(), builder.bvh.items.end(), 0);
+  builder.bvh.nodes.reserve(2 * boxes.size() / kBvhLeafSize + 2);
+  builder.bvh.nodes.emplace_back();
+  builder.build(0, 0, static_cast<int32_t>(boxes.size()));
+  return std::move(builder.bvh);
+}
+
+Bvh build_boundary_bvh(const StepView& step) {
+  std::vector<Box3f> boxes(step.boundary.size());
+  for (uint64_t i = 0; i < step.boundary.size(); ++i) {
+    Box3f box;
+    for (int k = 0; k < 3; ++k) box.extend(step.vertices[step.boundary[i].v[k]]);
+    boxes[i] = padded(box, 1e-5f);
+  }
+  return build_bvh(boxes);
+}
+
+Bvh build_tet_bvh(const StepView& step) {
+  std::vector<Box3f> boxes(step.tets.size());
+  for (uint64_t i = 0; i < step.tets.size(); ++i) {
+    Box3f box;
+    for (int k = 0; k < 4; ++k) box.extend(step.vertices[step.tets[i].v[k]]);
+    boxes[i] = padded(box, 1e-4f);
+  }
+  return build_bvh(boxes);
+}
+
+}  // namespace hv

@@ -1,0 +1,30 @@
+// Bounding-volume hierarchies over the near-body grid, built on the host once per step and
+// traversed by kernels/bvh.h: one over the boundary triangles (multi-pass peeling), one over
+// all tetrahedra (exact point location for the reference and for the camera's own cell).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "core/math.h"
+#include "core/span.h"
+#include "kernels/render_params.h"
+#include "kernels/step_view.h"
+
+namespace hv {
+
+struct Bvh {
+  std::vector<BvhNode> nodes;  // layout in kernels/render_params.h; empty for no items
+  std::vector<int32_t> items;  // item ids, leaves refer to ranges of it
+};
+
+// Median split on the longest axis of the centroids; leaves hold at most kBvhLeafSize items.
+// The tree depth stays below kernels/bvh.h's stack size for any item count below 2^40.
+constexpr int kBvhLeafSize = 4;
+Bvh build_bvh(const std::vector<Box3f>& boxes);
+
+// Item i is boundary triangle i / tetrahedron i; boxes are padded by the kernels' tolerances.
+Bvh build_boundary_bvh(const StepView& step);
+Bvh build_tet_bvh(const StepView& step);
+
+}  // namespace hv

@@ -1,0 +1,27 @@
+// The transfer-function table the ray integration reads (kernels/integrate.h). Integration is
+// exact for a linear scalar along a segment and a piecewise-linear transfer function, so the
+// table keeps the user's entries as they are when there are at most `table size` of them (no
+// resampling error at all); a longer function is resampled to the table size, which bounds the
+// pieces a segment is cut into.
+#pragma once
+
+#include <vector>
+
+#include "core/math.h"
+#include "kernels/render_params.h"
+#include "render/renderer.h"
+
+namespace hv {
+
+struct TfTable {
+  std::vector<Vec4f> entries;
+  float tf_min = 0.0f, tf_max = 1.0f;
+
+  TfView view() const;
+};
+
+// Throws Error(usage) naming the setting when the transfer function cannot be used: fewer than
+// two entries, a non-finite entry, a negative extinction, tf_max <= tf_min, a table size below 2.
+TfTable build_tf_table(const RenderSettings& settings);
+
+}  // namespace hv

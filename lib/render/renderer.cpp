@@ -1,0 +1,174 @@
+#include "render/renderer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "core/error.h"
+#include "kernels/bvh.h"
+#include "render/bvh_build.h"
+#include "render/cpu_backend.h"
+#include "render/preintegration.h"
+
+namespace hv {
+
+const char* method_name(Method method) {
+  switch (method) {
+    case Method::single_pass:
+      return "single";
+    case Method::multi_pass:
+      return "multi";
+    case Method::reference:
+      return "reference";
+  }
+  return "?";
+}
+
+struct Renderer::State {
+  StepView step;
+  bool has_step = false;
+  Bvh boundary_bvh;
+  Bvh tet_bvh;  // built on first need (reference, or a camera inside the near-body grid)
+  bool tet_bvh_built = false;
+  Box3f near_body_box;
+  bool kd_has_start_tets = false;
+  int32_t max_level = 0;
+  float finest_spacing = 0.0f;  // smallest AMR sample spacing, 0 without AMR
+  float typical_edge = 0.0f;    // median tetrahedron edge length, 0 without tetrahedra
+  int32_t max_walk_steps = 1 << 16;
+};
+
+Renderer::Renderer() : state_(std::make_unique<State>()) {}
+Renderer::~Renderer() = default;
+Renderer::Renderer(Renderer&&) noexcept = default;
+Renderer& Renderer::operator=(Renderer&&) noexcept = default;
+
+void Renderer::set_step(const StepView& step) {
+  State& s = *state_;
+  s = State{};
+  s.step = step;
+  s.has_step = true;
+  HV_CHECK(step.neighbors.size() == step.tets.size());
+  HV_CHECK(step.vertex_values.size() == step.vertices.size());
+  HV_CHECK(step.vertex_gradients.empty() || step.vertex_gradients.size() == step.vertices.size());
+  for (const Vec3f& v : step.vertices) s.near_body_box.extend(v);
+  s.boundary_bvh = build_boundary_bvh(step);
+  for (const KdNode& node : step.kd_nodes) {
+    if (node.is_leaf() && node.child_or_tet >= 0) {
+      HV_CHECK_MSG(uint64_t(node.child_or_tet) < step.tets.size(),
+                   "KD leaf start tetrahedron {} out of range", node.child_or_tet);
+      s.kd_has_start_tets = true;
+    }
+  }
+  for (const AmrPatchView& patch : step.patches) {
+    s.max_level = std::max(s.max_level, patch.level);
+    const float h = std::min({patch.spacing.x, patch.spacing.y, patch.spacing.z});
+    if (s.finest_spacing == 0.0f || h < s.finest_spacing) s.finest_spacing = h;
+  }
+  if (!step.tets.empty()) {
+    // Median edge length over an even sample of up to 4096 tetrahedra.
+    std::vector<float> edges;
+    const uint64_t stride = std::max<uint64_t>(1, step.tets.size() / 4096);
+    for (uint64_t i = 0; i < step.tets.size(); i += stride) {
+      const Tet& t = step.tets[i];
+      for (int a = 0; a < 4; ++a) {
+        for (int b = a + 1; b < 4; ++b) {
+          edges.push_back(length(step.vertices[t.v[a]] - step.vertices[t.v[b]]));
+        }
+      }
+    }
+    std::nth_element(edges.begin(), edges.begin() + edges.size() / 2, edges.end());
+    s.typical_edge = edges[edges.size() / 2];
+  }
+  const uint64_t bound = 2 * step.tets.size() + 64;
+  s.max_walk_steps = static_cast<int32_t>(std::clamp<uint64_t>(bound, 1 << 16, 1 << 30));
+}
+
+FrameImage Renderer::render(const CameraView& camera, const RenderSettings& settings) {
+  const auto start = std::chrono::steady_clock::now();
+  State& s = *state_;
+  HV_CHECK_MSG(s.has_step, "Renderer::render before set_step");
+  if (camera.width <= 0 || camera.height <= 0) {
+    fail(ExitCode::usage, "image size {}x{}: must be positive", camera.width, camera.height);
+  }
+  if (!(settings.fine_samples_per_voxel > 0.0f) || !(settings.coarse_samples_per_voxel > 0.0f)) {
+    fail(ExitCode::usage, "sampling: samples per voxel must be positive (fine {}, coarse {})",
+         settings.fine_samples_per_voxel, settings.coarse_samples_per_voxel);
+  }
+  if (!(settings.reference_step >= 0.0f) || !std::isfinite(settings.reference_step)) {
+    fail(ExitCode::usage, "reference_step: {} is negative or not finite", settings.reference_step);
+  }
+  const StepView& step = s.step;
+  if (settings.method != Method::reference && step.has_amr() && step.kd_nodes.empty()) {
+    fail(ExitCode::invalid_input, "step has {} AMR patches but no KD-tree", step.patches.size());
+  }
+  if (settings.method == Method::single_pass && step.has_near_body() && !s.kd_has_start_tets) {
+    fail(ExitCode::usage,
+         "method single: the step's KD-tree has no stage 2 (no leaf has a start tetrahedron); "
+         "preprocess with the KD stage 2 or use method multi");
+  }
+  const TfTable table = build_tf_table(settings);
+
+  RenderParams params;
+  params.step = step;
+  params.camera = camera;
+  params.tf = table.view();
+  params.preintegration = settings.preintegration ? 1 : 0;
+  params.background = settings.background;
+  const Lighting& light = settings.lighting;
+  // Without vertex gradients the near-body grid shades as flat (shade_terms), the AMR as usual.
+  params.shade.enabled = light.enabled ? 1 : 0;
+  Vec3f dir = normalize(light.direction);
+  if (length(dir) == 0.0f) dir = -camera.forward;
+  params.shade.light_dir = dir;
+  params.shade.ambient = light.ambient;
+  params.shade.diffuse = light.diffuse;
+  params.shade.specular = light.specular;
+  params.shade.shininess = light.shininess;
+  params.boundary_bvh = make_span(s.boundary_bvh.nodes);
+  params.boundary_items = make_span(s.boundary_bvh.items);
+  params.coarse_samples_per_voxel = settings.coarse_samples_per_voxel;
+  params.fine_samples_per_voxel = settings.fine_samples_per_voxel;
+  params.max_level = s.max_level;
+  params.max_walk_steps = s.max_walk_steps;
+
+  // Probe step for near-body leaves without AMR, and the automatic reference step.
+  float cell = 0.0f;
+  if (s.finest_spacing > 0.0f) cell = s.finest_spacing;
+  if (s.typical_edge > 0.0f) cell = cell > 0.0f ? std::min(cell, s.typical_edge) : s.typical_edge;
+  if (!(cell > 0.0f)) {
+    const Vec3f size = step.domain.empty() ? Vec3f{1, 1, 1} : step.domain.size();
+    cell = std::max({size.x, size.y, size.z, 1e-30f}) / 256.0f;
+  }
+  params.empty_step = s.typical_edge > 0.0f ? 0.25f * s.typical_edge : cell;
+  params.reference_step = settings.reference_step > 0.0f ? settings.reference_step : 0.2f * cell;
+
+  std::vector<int32_t> camera_tets;
+  const bool needs_tet_bvh =
+      settings.method == Method::reference ||
+      (settings.method == Method::multi_pass && s.near_body_box.contains(camera.origin));
+  if (needs_tet_bvh && step.has_near_body() && !s.tet_bvh_built) {
+    s.tet_bvh = build_tet_bvh(step);
+    s.tet_bvh_built = true;
+  }
+  params.tet_bvh = make_span(s.tet_bvh.nodes);
+  params.tet_items = make_span(s.tet_bvh.items);
+  if (settings.method == Method::multi_pass && s.tet_bvh_built &&
+      s.near_body_box.contains(camera.origin)) {
+    const int32_t blocks = std::max<int32_t>(step.block_count, 1);
+    for (int32_t b = 0; b < blocks; ++b) {
+      const int32_t tet = locate_tet_exact(params, camera.origin, step.tet_block.empty() ? -1 : b);
+      if (tet >= 0) camera_tets.push_back(tet);
+      if (step.tet_block.empty()) break;
+    }
+  }
+  params.camera_tets = make_span(camera_tets);
+
+  FrameImage image;
+  render_cpu(params, settings.method, image);
+  image.stats.ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  return image;
+}
+
+}  // namespace hv

@@ -1,0 +1,283 @@
+// Small near-body and AMR fixtures for the ray-casting tests, built in code: tetrahedra of
+// Kuhn-split cubes (conforming across cubes), per-block connectivity and boundary triangles,
+// analytic fields, one-patch AMR levels and a hand-built hybrid KD-tree (stage 1 by explicit
+// patch boxes, stage 2 by median splits of tetrahedron centroids).
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <functional>
+#include <map>
+#include <vector>
+
+#include "core/host_step.h"
+#include "core/math.h"
+#include "kernels/camera.h"
+#include "kernels/render_params.h"
+#include "kernels/tet_walk.h"
+#include "render/renderer.h"
+
+namespace hv::test {
+
+using Field = std::function<float(const Vec3f&)>;
+using FieldGradient = std::function<Vec3f(const Vec3f&)>;
+
+struct MeshBuilder {
+  std::vector<Vec3f> vertices;
+  std::vector<Tet> tets;
+  std::vector<int32_t> blocks;
+
+  int32_t add_vertex(const Vec3f& p) {
+    vertices.push_back(p);
+    return static_cast<int32_t>(vertices.size() - 1);
+  }
+  // Adds a tetrahedron, made positively oriented.
+  void add_tet(int32_t a, int32_t b, int32_t c, int32_t d, int32_t block) {
+    Tet t{{a, b, c, d}};
+    if (orient3d(vertices[a], vertices[b], vertices[c], vertices[d]) < 0) std::swap(t.v[2], t.v[3]);
+    tets.push_back(t);
+    blocks.push_back(block);
+  }
+  // A box of nx*ny*nz cubes, each split into 6 tetrahedra around its main diagonal (Kuhn), which
+  // conforms between neighbouring cubes; cubes where keep(i, j, k) is false are left out.
+  void add_grid(const Vec3f& lo, const Vec3f& hi, int nx, int ny, int nz, int32_t block,
+                const std::function<bool(int, int, int)>& keep = {}) {
+    const int32_t base = static_cast<int32_t>(vertices.size());
+    for (int k = 0; k <= nz; ++k)
+      for (int j = 0; j <= ny; ++j)
+        for (int i = 0; i <= nx; ++i)
+          add_vertex({lo.x + (hi.x - lo.x) * float(i) / float(nx),
+                      lo.y + (hi.y - lo.y) * float(j) / float(ny),
+                      lo.z + (hi.z - lo.z) * float(k) / float(nz)});
+    auto id = [&](int i, int j, int k) { return base + i + (nx + 1) * (j + (ny + 1) * k); };
+    for (int k = 0; k < nz; ++k)
+      for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i) {
+          if (keep && !keep(i, j, k)) continue;
+          // The six monotone paths from corner (0,0,0) to (1,1,1).
+          const int perms[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2},
+                                   {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
+          for (const auto& perm : perms) {
+            int c[3] = {0, 0, 0};
+            int32_t v[4];
+            v[0] = id(i, j, k);
+            for (int s = 0; s < 3; ++s) {
+              c[perm[s]] = 1;
+              v[s + 1] = id(i + c[0], j + c[1], k + c[2]);
+            }
+            add_tet(v[0], v[1], v[2], v[3], block);
+          }
+        }
+  }
+  // One cube split into 5 tetrahedra (a central one and four corners).
+  void add_cube5(const Vec3f& lo, const Vec3f& hi, int32_t block) {
+    int32_t v[8];
+    for (int c = 0; c < 8; ++c)
+      v[c] = add_vertex({(c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y, (c & 4) ? hi.z : lo.z});
+    add_tet(v[1], v[2], v[4], v[7], block);
+    add_tet(v[0], v[1], v[2], v[4], block);
+    add_tet(v[3], v[1], v[2], v[7], block);
+    add_tet(v[5], v[1], v[4], v[7], block);
+    add_tet(v[6], v[2], v[4], v[7], block);
+  }
+};
+
+// Connectivity per block (face i opposite vertex i) and boundary triangles, outward CCW.
+inline void connect(HostStep& step) {
+  std::map<std::array<int32_t, 4>, std::pair<int32_t, int32_t>> faces;  // (block, sorted ids)
+  step.neighbors.assign(step.tets.size(), TetNeighbors{{-1, -1, -1, -1}});
+  for (size_t t = 0; t < step.tets.size(); ++t) {
+    for (int f = 0; f < 4; ++f) {
+      int a, b, c;
+      tet_face_vertices(f, a, b, c);
+      std::array<int32_t, 3> ids{step.tets[t].v[a], step.tets[t].v[b], step.tets[t].v[c]};
+      std::sort(ids.begin(), ids.end());
+      const std::array<int32_t, 4> key{step.tet_block[t], ids[0], ids[1], ids[2]};
+      auto it = faces.find(key);
+      if (it == faces.end()) {
+        faces[key] = {int32_t(t), f};
+      } else {
+        step.neighbors[t].n[f] = it->second.first;
+        step.neighbors[it->second.first].n[it->second.second] = int32_t(t);
+        faces.erase(it);
+      }
+    }
+  }
+  step.boundary.clear();
+  for (const auto& [key, owner] : faces) {
+    int a, b, c;
+    tet_face_vertices(owner.second, a, b, c);
+    const Tet& tet = step.tets[owner.first];
+    step.boundary.push_back(BoundaryTriangle{{tet.v[a], tet.v[b], tet.v[c]}, owner.first});
+  }
+}
+
+inline HostStep make_step(const MeshBuilder& mesh, const Field& field,
+                          const FieldGradient& gradient = {}) {
+  HostStep step;
+  step.vertices = mesh.vertices;
+  step.tets = mesh.tets;
+  step.tet_block = mesh.blocks;
+  for (const Vec3f& v : step.vertices) {
+    step.vertex_values.push_back(field(v));
+    if (gradient) step.vertex_gradients.push_back(gradient(v));
+    step.domain.extend(v);
+  }
+  step.block_count = 0;
+  for (int32_t b : step.tet_block) step.block_count = std::max(step.block_count, b + 1);
+  connect(step);
+  step.value_min = *std::min_element(step.vertex_values.begin(), step.vertex_values.end());
+  step.value_max = *std::max_element(step.vertex_values.begin(), step.vertex_values.end());
+  return step;
+}
+
+// A patch of level `level` whose cells cover `bounds` with n[axis] cells of size h, samples at
+// the cell corners plus one ghost layer, values from the field.
+inline void add_patch(HostStep& step, const Box3f& bounds, int level, float h, const Field& field) {
+  AmrPatchView patch;
+  patch.bounds = bounds;
+  patch.level = level;
+  patch.spacing = {h, h, h};
+  patch.origin = bounds.lo - Vec3f{h, h, h};
+  for (int axis = 0; axis < 3; ++axis)
+    patch.dims[axis] =
+        static_cast<int32_t>(std::lround((bounds.hi[axis] - bounds.lo[axis]) / h)) + 3;
+  patch.offset = step.amr_values.size();
+  for (int k = 0; k < patch.dims[2]; ++k)
+    for (int j = 0; j < patch.dims[1]; ++j)
+      for (int i = 0; i < patch.dims[0]; ++i)
+        step.amr_values.push_back(field(patch.origin + Vec3f{float(i), float(j), float(k)} * h));
+  step.patches.push_back(patch);
+  step.domain.extend(bounds);
+}
+
+// Hybrid KD-tree: leaves are cut at every patch box face (stage 1 for nested boxes), each
+// pointing at the finest patch containing it; then leaves with more than `leaf_cells`
+// tetrahedron centroids are split at the median centroid (stage 2). Leaves keep a tetrahedron
+// whose centroid they contain.
+struct KdBuilder {
+  const HostStep& step;
+  int leaf_cells;
+  std::vector<KdNode> nodes;
+
+  uint32_t finest_patch(const Box3f& box) const {
+    uint32_t best = KdNode::kNoPatch;
+    const Vec3f c = box.center();
+    for (size_t i = 0; i < step.patches.size(); ++i) {
+      const Box3f& b = step.patches[i].bounds;
+      if (b.contains(c) &&
+          (best == KdNode::kNoPatch || step.patches[i].level > step.patches[best].level))
+        best = uint32_t(i);
+    }
+    return best;
+  }
+
+  void build(size_t index, const Box3f& box, std::vector<int32_t> cells, int depth) {
+    // Stage 1: a patch face strictly inside the box splits it.
+    for (const AmrPatchView& patch : step.patches) {
+      for (int axis = 0; axis < 3; ++axis) {
+        for (float plane : {patch.bounds.lo[axis], patch.bounds.hi[axis]}) {
+          if (plane > box.lo[axis] + 1e-6f && plane < box.hi[axis] - 1e-6f &&
+              patch.bounds.overlaps(box)) {
+            split(index, box, std::move(cells), axis, plane, depth);
+            return;
+          }
+        }
+      }
+    }
+    if (int(cells.size()) > leaf_cells && depth < 40) {
+      const Vec3f size = box.size();
+      const int axis = size.x >= size.y && size.x >= size.z ? 0 : (size.y >= size.z ? 1 : 2);
+      std::vector<float> keys;
+      for (int32_t t : cells) keys.push_back(tet_centroid(step.view(), t)[axis]);
+      std::nth_element(keys.begin(), keys.begin() + keys.size() / 2, keys.end());
+      float plane = keys[keys.size() / 2];
+      if (plane > box.lo[axis] && plane < box.hi[axis]) {
+        split(index, box, std::move(cells), axis, plane, depth);
+        return;
+      }
+    }
+    nodes[index].split = 0;
+    nodes[index].axis_and_patch = KdNode::pack(KdNode::kLeaf, finest_patch(box));
+    nodes[index].child_or_tet = cells.empty() ? overlapping_tet(box) : cells.front();
+  }
+
+  // A leaf without centroids may still overlap tetrahedra: it needs a start cell too, or the
+  // single-pass method never probes the grid there. The nearest overlapping one is taken.
+  int32_t overlapping_tet(const Box3f& box) const {
+    int32_t best = -1;
+    float best_dist = 1e30f;
+    const StepView view = step.view();
+    for (size_t t = 0; t < step.tets.size(); ++t) {
+      Box3f tb;
+      for (int k = 0; k < 4; ++k) tb.extend(step.vertices[step.tets[t].v[k]]);
+      if (!tb.overlaps(box)) continue;
+      const float d = length(tet_centroid(view, int32_t(t)) - box.center());
+      if (d < best_dist) best_dist = d, best = int32_t(t);
+    }
+    return best;
+  }
+
+  void split(size_t index, const Box3f& box, std::vector<int32_t> cells, int axis, float plane,
+             int depth) {
+    Box3f left = box, right = box;
+    left.hi[axis] = plane;
+    right.lo[axis] = plane;
+    std::vector<int32_t> lc, rc;
+    for (int32_t t : cells) (tet_centroid(step.view(), t)[axis] < plane ? lc : rc).push_back(t);
+    const size_t child = nodes.size();
+    nodes.emplace_back();
+    nodes.emplace_back();
+    nodes[index].split = plane;
+    nodes[index].axis_and_patch = KdNode::pack(uint32_t(axis), KdNode::kNoPatch);
+    nodes[index].child_or_tet = int32_t(child);
+    build(child, left, std::move(lc), depth + 1);
+    build(child + 1, right, std::move(rc), depth + 1);
+  }
+};
+
+inline void build_kd(HostStep& step, int leaf_cells = 8) {
+  KdBuilder builder{step, leaf_cells, {}};
+  builder.nodes.emplace_back();
+  std::vector<int32_t> cells(step.tets.size());
+  for (size_t i = 0; i < cells.size(); ++i) cells[i] = int32_t(i);
+  builder.build(0, step.domain, std::move(cells), 0);
+  step.kd_nodes = std::move(builder.nodes);
+}
+
+// A transfer function of `n` entries over [lo, hi] from per-value colour and extinction.
+inline RenderSettings settings_for(Method method, float lo, float hi, int n,
+                                   const std::function<Vec4f(float)>& entry) {
+  RenderSettings settings;
+  settings.method = method;
+  settings.tf_min = lo;
+  settings.tf_max = hi;
+  for (int i = 0; i < n; ++i)
+    settings.transfer_function.push_back(entry(lo + (hi - lo) * float(i) / float(n - 1)));
+  settings.lighting.enabled = false;
+  return settings;
+}
+
+// RMSE over linear RGBA and the PSNR it gives (peak 1).
+inline double rmse(const FrameImage& a, const FrameImage& b) {
+  double sum = 0.0;
+  for (size_t i = 0; i < a.rgba.size(); ++i) {
+    const Vec4f d = a.rgba[i] - b.rgba[i];
+    sum += double(d.x) * d.x + double(d.y) * d.y + double(d.z) * d.z + double(d.w) * d.w;
+  }
+  return std::sqrt(sum / (4.0 * double(a.rgba.size())));
+}
+inline double psnr(const FrameImage& a, const FrameImage& b) {
+  const double e = rmse(a, b);
+  return e > 0.0 ? 20.0 * std::log10(1.0 / e) : 200.0;
+}
+
+inline bool all_finite(const FrameImage& image) {
+  for (const Vec4f& p : image.rgba)
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z) || !std::isfinite(p.w))
+      return false;
+  return true;
+}
+
+}  // namespace hv::test
