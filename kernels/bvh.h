@@ -56,10 +56,12 @@ struct BoundaryHit {
 // the overlap skip of the walk never counts a region twice.
 constexpr float kTriangleEdgeTolerance = 1e-6f;
 
-// Nearest boundary triangle facing the ray (the ray enters the mesh through it) with
-// t_after < t < t_before.
+// Nearest boundary triangle facing the ray (the ray enters the mesh through it) after the hit
+// (t_after, tri_after) in the order of (t, triangle id), and before t_before. Ordering ties by
+// id peels coplanar faces of overlapping blocks (the same t) as separate layers.
 HV_HOST_DEVICE inline BoundaryHit nearest_front_boundary(const RenderParams& params, const Ray& ray,
-                                                         float t_after, float t_before) {
+                                                         float t_after, int32_t tri_after,
+                                                         float t_before) {
   BoundaryHit best;
   if (params.boundary_bvh.empty()) return best;
   const StepView& step = params.step;
@@ -93,7 +95,9 @@ HV_HOST_DEVICE inline BoundaryHit nearest_front_boundary(const RenderParams& par
       const float v = dot(ray.dir, qvec) / det;
       if (v < -kTriangleEdgeTolerance || u + v > 1.0f + kTriangleEdgeTolerance) continue;
       const float t = dot(e2, qvec) / det;
-      if (t > t_after && t < min_of(best.t, t_before)) {
+      const bool after = t > t_after || (t == t_after && tri > tri_after);
+      const bool before = t < best.t || (t == best.t && tri < best.triangle);
+      if (after && before && t < t_before) {
         best.triangle = tri;
         best.t = t;
         best.u = clamp_to(u, 0.0f, 1.0f);
@@ -108,9 +112,10 @@ HV_HOST_DEVICE inline BoundaryHit nearest_front_boundary(const RenderParams& par
 // point on a shared face is inside one of the two cells whatever the rounding.
 constexpr float kPointInTetTolerance = 1e-5f;
 
-// A tetrahedron containing p (of block `block`, or of any block when block < 0), or -1.
+// A tetrahedron containing p (of block `block`, or of any block when block < 0; never of
+// block `exclude_block`), or -1.
 HV_HOST_DEVICE inline int32_t locate_tet_exact(const RenderParams& params, const Vec3f& p,
-                                               int32_t block) {
+                                               int32_t block, int32_t exclude_block = -1) {
   if (params.tet_bvh.empty()) return -1;
   const StepView& step = params.step;
   int32_t stack[kBvhStackSize];
@@ -128,7 +133,10 @@ HV_HOST_DEVICE inline int32_t locate_tet_exact(const RenderParams& params, const
     }
     for (int32_t k = 0; k < node.count; ++k) {
       const int32_t tet = params.tet_items[node.first + k];
-      if (block >= 0 && !step.tet_block.empty() && step.tet_block[tet] != block) continue;
+      if (!step.tet_block.empty()) {
+        const int32_t b = step.tet_block[tet];
+        if ((block >= 0 && b != block) || (exclude_block >= 0 && b == exclude_block)) continue;
+      }
       float w[4];
       tet_barycentric(step, tet, p, w);
       if (w[0] >= -kPointInTetTolerance && w[1] >= -kPointInTetTolerance &&

@@ -26,8 +26,9 @@ namespace hv {
 // Per-pixel state between passes (trivially copyable: a device buffer of these).
 struct MultiPassRay {
   RayAccum acc;
-  float t_current = 0.0f;  // where the ray last left the near-body grid (tCurrent)
-  float t_layer = 0.0f;    // depth of the last peeled layer (the front-depth buffer)
+  float t_current = 0.0f;      // where the ray last left the near-body grid (tCurrent)
+  float t_layer = 0.0f;        // depth of the last peeled layer (the front-depth buffer)
+  int32_t last_triangle = -1;  // its triangle: layers are ordered by (depth, triangle)
   int32_t active = 0;
   PixelStats stats;
 };
@@ -59,7 +60,8 @@ HV_HOST_DEVICE inline bool multi_pass_peel(const RenderParams& params, int px, i
     return false;
   }
   const Ray ray = camera_ray(params.camera, px, py);
-  const BoundaryHit hit = nearest_front_boundary(params, ray, state.t_layer, INFINITY);
+  const BoundaryHit hit =
+      nearest_front_boundary(params, ray, state.t_layer, state.last_triangle, INFINITY);
   if (hit.triangle < 0) {
     state.active = 0;
     return false;
@@ -84,6 +86,7 @@ HV_HOST_DEVICE inline bool multi_pass_peel(const RenderParams& params, int px, i
                                  state.acc, state.stats);
   state.t_current = max_of(state.t_current, w.t_exit);
   state.t_layer = hit.t;
+  state.last_triangle = hit.triangle;
   ++state.stats.layers;
   return true;
 }

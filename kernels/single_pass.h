@@ -2,8 +2,10 @@
 // AMR leaves are marched; in leaves that hold near-body cells every sample is located in the
 // tetrahedral grid, and the first one inside switches the ray to cell walking until it leaves
 // the block; then the KD stack is repaired to the exit point and the traversal goes on.
-// Improvement over the paper: where the switch happens the ray is walked backwards to the
-// boundary, so the grid is entered where it begins rather than at the next sample.
+// Improvements over the paper: where the switch happens the ray is walked backwards to the
+// boundary, so the grid is entered where it begins rather than at the next sample; and where
+// the ray leaves a block inside an overlapping one, the tetrahedron BVH (built when a step has
+// several blocks) locates the exit point there.
 #pragma once
 
 #include <cmath>
@@ -11,6 +13,7 @@
 
 #include "core/hostdev.h"
 #include "core/math.h"
+#include "kernels/bvh.h"
 #include "kernels/camera.h"
 #include "kernels/ray_amr.h"
 #include "kernels/render_params.h"
@@ -70,8 +73,22 @@ HV_HOST_DEVICE inline void single_pass_pixel(const RenderParams& params, int px,
           ++stats.nan_samples;
         }
       }
-      const WalkResult w = walk_tets(params, ray, bw.tet, entry_face, t_entry, s_entry, g_entry, t1,
-                                     -INFINITY, acc, stats);
+      WalkResult w = walk_tets(params, ray, bw.tet, entry_face, t_entry, s_entry, g_entry, t1,
+                               -INFINITY, acc, stats);
+      // Overlapping blocks: where the ray leaves one block it may be inside another, which the
+      // leaf's one start cell cannot find. With the tetrahedron BVH the exit point is located
+      // in the other blocks and the walk goes on there (from the exit point: counted once).
+      for (int32_t b = 1;
+           b < step.block_count && w.left_mesh && !is_opaque(acc) && !params.tet_bvh.empty(); ++b) {
+        const Vec3f q = ray.origin + ray.dir * (w.t_exit + progress);
+        const int32_t block = step.tet_block.empty() ? -1 : step.tet_block[w.last_tet];
+        const int32_t other = locate_tet_exact(params, q, -1, block);
+        if (other < 0) break;
+        float s_q;
+        Vec3f g_q;
+        tet_point_values(step, other, ray.origin + ray.dir * w.t_exit, s_q, g_q);
+        w = walk_tets(params, ray, other, -1, w.t_exit, s_q, g_q, t1, -INFINITY, acc, stats);
+      }
       if (is_opaque(acc) || !w.left_mesh) break;
       probe_from = w.t_exit + progress;
       kd_resume_at(trav, leaf, tf, w.t_exit);

@@ -272,6 +272,7 @@ HV_HOST_DEVICE inline BoundaryWalk walk_to_boundary(const StepView& step, const 
 struct WalkResult {
   float t_exit = 0.0f;    // where the walk ended
   int32_t left_mesh = 0;  // 1: through a boundary face; 0: t_max, opacity or the step bound
+  int32_t last_tet = -1;  // the tetrahedron the walk ended in
 };
 
 // Integrates the ray through the block from tetrahedron `tet_id`, entered through entry_face
@@ -288,6 +289,7 @@ HV_HOST_DEVICE inline WalkResult walk_tets(const RenderParams& params, const Ray
   int32_t cur = tet_id, entry = entry_face;
   ShadeTerms sh_in = shade_terms(params.shade, g_in, ray.dir);
   for (int32_t n = 0; n < params.max_walk_steps; ++n) {
+    result.last_tet = cur;
     const TetExit exit = tet_exit(step, cur, entry, ray);
     float t_out = max_of(exit.t, t_in);
     float s_out;

@@ -152,10 +152,10 @@ inline void add_patch(HostStep& step, const Box3f& bounds, int level, float h, c
   step.domain.extend(bounds);
 }
 
-// Hybrid KD-tree: leaves are cut at every patch box face (stage 1 for nested boxes), each
-// pointing at the finest patch containing it; then leaves with more than `leaf_cells`
-// tetrahedron centroids are split at the median centroid (stage 2). Leaves keep a tetrahedron
-// whose centroid they contain.
+// Hybrid KD-tree (a test stand-in for lib/kdtree's builder): leaves are cut at every patch box face
+// (stage 1 for nested boxes), each pointing at the finest patch containing it; then leaves with
+// more than `leaf_cells` tetrahedron centroids are split at the median centroid (stage 2). Leaves
+// keep a tetrahedron whose centroid they contain.
 struct KdBuilder {
   const HostStep& step;
   int leaf_cells;
@@ -278,6 +278,42 @@ inline bool all_finite(const FrameImage& image) {
     if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z) || !std::isfinite(p.w))
       return false;
   return true;
+}
+
+// A small hybrid step, deterministic (the golden-image tests may freeze renders of it): a
+// two-level AMR (level 0 h=0.5 over [-2,5]^3, level 1 h=0.25 over [-0.5,3.5]^3) under two
+// overlapping near-body blocks ([0,3]^3 in 3x3x3 cubes; [1.5,3.5]x[0.5,2.5]^2 in 2x2x2), a
+// smooth field with analytic gradients, the KD-tree with stage 2.
+inline float hybrid_field(const Vec3f& p) {
+  return 0.5f + 0.35f * std::sin(1.1f * p.x) * std::cos(0.7f * p.y) + 0.05f * p.z;
+}
+inline Vec3f hybrid_gradient(const Vec3f& p) {
+  return {0.35f * 1.1f * std::cos(1.1f * p.x) * std::cos(0.7f * p.y),
+          -0.35f * 0.7f * std::sin(1.1f * p.x) * std::sin(0.7f * p.y), 0.05f};
+}
+// `refine` multiplies every resolution (1: 216 + 48 cubes, AMR 14^3 and 16^3 cells).
+inline HostStep hybrid_fixture(int refine = 1) {
+  MeshBuilder mesh;
+  mesh.add_grid({0, 0, 0}, {3, 3, 3}, 3 * refine, 3 * refine, 3 * refine, 0);
+  mesh.add_grid({1.5f, 0.5f, 0.5f}, {3.5f, 2.5f, 2.5f}, 2 * refine, 2 * refine, 2 * refine, 1);
+  HostStep step = make_step(mesh, hybrid_field, hybrid_gradient);
+  const float h = 1.0f / float(refine);
+  add_patch(step, Box3f{{-2, -2, -2}, {5, 5, 5}}, 0, 0.5f * h, hybrid_field);
+  add_patch(step, Box3f{{-0.5f, -0.5f, -0.5f}, {3.5f, 3.5f, 3.5f}}, 1, 0.25f * h, hybrid_field);
+  build_kd(step, 8);
+  return step;
+}
+// Its camera and settings: 8 transfer-function entries, shading on.
+inline CameraView hybrid_camera(int size) {
+  return make_camera_view({8.0f, -5.0f, 6.0f}, {1.5f, 1.5f, 1.5f}, {0, 0, 1}, 40.0f, size, size);
+}
+inline RenderSettings hybrid_settings(Method method) {
+  RenderSettings settings = settings_for(method, 0.1f, 0.9f, 8, [](float s) {
+    const float x = (s - 0.1f) / 0.8f;
+    return Vec4f{x, 0.3f + 0.4f * x * (1 - x), 1.0f - x, 0.05f + 0.6f * x * x};
+  });
+  settings.lighting.enabled = true;
+  return settings;
 }
 
 }  // namespace hv::test

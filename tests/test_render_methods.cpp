@@ -1,0 +1,270 @@
+// The three methods on small fixtures built in code: overlapping blocks rendered once, the
+// camera inside the domain and inside near-body blocks, a non-convex boundary with re-entry,
+// NaN values, and single-pass and multi-pass against the reference on a hybrid step.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <vector>
+
+#include "core/error.h"
+#include "render_fixtures.h"
+
+using namespace hv;
+using namespace hv::test;
+
+namespace {
+
+float ramp_field(const Vec3f& p) {
+  return 0.1f + 0.15f * p.x + 0.1f * p.y + 0.05f * p.z;
+}
+
+// Constant colour, extinction 2 s: the opacity of a chord is 1 - exp(-int 2 s dt), closed form
+// for the linear ramp_field piece by piece.
+RenderSettings ramp_settings(Method method) {
+  RenderSettings settings = settings_for(method, 0.0f, 1.0f, 2, [](float s) {
+    return Vec4f{0.8f, 0.5f, 0.2f, 2.0f * s};
+  });
+  settings.reference_step = 2e-3f;
+  return settings;
+}
+
+// Optical depth of the ray inside the union of disjoint axis-aligned boxes.
+double optical_depth(const Ray& ray, const std::vector<Box3f>& boxes) {
+  double depth = 0.0;
+  for (const Box3f& box : boxes) {
+    float t0 = 0.0f, t1 = INFINITY;
+    if (!clip_ray_to_box(ray, box, t0, t1) || !(t1 > t0)) continue;
+    const double s0 = ramp_field(ray.origin + ray.dir * t0);
+    const double s1 = ramp_field(ray.origin + ray.dir * t1);
+    depth += (t1 - t0) * 2.0 * 0.5 * (s0 + s1);
+  }
+  return depth;
+}
+
+// Every pixel's opacity (and colour, constant times opacity) against the closed form.
+// Returns the number of pixels that differ by more than `margin`.
+int count_wrong(const FrameImage& image, const CameraView& cam, const std::vector<Box3f>& boxes,
+                double margin, int* covered = nullptr, int* over = nullptr) {
+  int wrong = 0;
+  for (int py = 0; py < cam.height; ++py) {
+    for (int px = 0; px < cam.width; ++px) {
+      const double alpha = 1.0 - std::exp(-optical_depth(camera_ray(cam, px, py), boxes));
+      const Vec4f got = image.rgba[size_t(py) * cam.width + px];
+      if (covered && alpha > 0.01) ++*covered;
+      if (std::fabs(got.w - alpha) > margin || std::fabs(got.x - 0.8 * alpha) > margin) ++wrong;
+      if (over && (got.w > alpha + margin || got.x > 0.8 * alpha + margin)) ++*over;
+    }
+  }
+  return wrong;
+}
+
+}  // namespace
+
+TEST_CASE("two overlapping blocks render the overlap once", "[render][methods]") {
+  MeshBuilder mesh;
+  mesh.add_grid({0, 0, 0}, {2, 2, 2}, 2, 2, 2, 0);
+  mesh.add_grid({1.3f, 0, 0}, {3.3f, 2, 2}, 3, 2, 2, 1);  // other vertices, other cell sizes
+  HostStep step = make_step(mesh, ramp_field);
+  build_kd(step, 6);
+  Renderer renderer;
+  renderer.set_step(step.view());
+  // The union is one box: counted once, the opacity is that of the box's chord.
+  const std::vector<Box3f> union_box{Box3f{{0, 0, 0}, {3.3f, 2, 2}}};
+  for (const Vec3f eye : {Vec3f{-3.0f, -2.5f, 3.5f}, Vec3f{6.0f, 1.0f, 1.2f}}) {
+    const CameraView cam = make_camera_view(eye, {1.65f, 1, 1}, {0, 0, 1}, 40.0f, 32, 32);
+    for (Method method : {Method::multi_pass, Method::single_pass, Method::reference}) {
+      INFO("method " << method_name(method) << " eye " << eye.x);
+      const FrameImage image = renderer.render(cam, ramp_settings(method));
+      int covered = 0, over = 0;
+      const double margin = method == Method::reference ? 5e-3 : 2e-4;
+      const int wrong = count_wrong(image, cam, union_box, margin, &covered, &over);
+      CHECK(covered > 300);
+      CHECK(over == 0);  // the overlap is never counted twice
+      // Single-pass may miss thin silhouette chords between its probes, and a block entered
+      // from outside in a KD leaf whose start cell lies in the other block (one start cell per
+      // leaf, paper 6.2.1).
+      if (method == Method::single_pass) {
+        WARN("single-pass, overlapping blocks, eye " << eye.x << ": " << wrong << " of " << covered
+                                                     << " pixels under-counted");
+        CHECK(wrong <= covered / 10);
+      } else {
+        CHECK(wrong == 0);
+      }
+      CHECK(image.stats.bound_hits == 0);
+      if (method == Method::multi_pass) CHECK(image.stats.max_layers >= 2);
+    }
+  }
+}
+
+TEST_CASE("camera inside a near-body block, and inside two overlapping blocks",
+          "[render][methods]") {
+  MeshBuilder mesh;
+  mesh.add_grid({0, 0, 0}, {2, 2, 2}, 2, 2, 2, 0);
+  mesh.add_grid({1.3f, 0, 0}, {3.3f, 2, 2}, 3, 2, 2, 1);
+  HostStep step = make_step(mesh, ramp_field);
+  build_kd(step, 6);
+  Renderer renderer;
+  renderer.set_step(step.view());
+  const std::vector<Box3f> union_box{Box3f{{0, 0, 0}, {3.3f, 2, 2}}};
+  // In block 0 only; in the overlap of both blocks (and so inside the domain).
+  for (const Vec3f eye : {Vec3f{0.6f, 1.1f, 0.9f}, Vec3f{1.6f, 0.8f, 1.1f}}) {
+    const CameraView cam = make_camera_view(eye, {3.0f, 1.9f, 0.3f}, {0, 0, 1}, 70.0f, 24, 24);
+    for (Method method : {Method::multi_pass, Method::single_pass, Method::reference}) {
+      INFO("method " << method_name(method) << " eye " << eye.x);
+      const FrameImage image = renderer.render(cam, ramp_settings(method));
+      const double margin = method == Method::reference ? 5e-3 : 2e-4;
+      int covered = 0, over = 0;
+      const int wrong = count_wrong(image, cam, union_box, margin, &covered, &over);
+      CHECK(over == 0);
+      if (method == Method::single_pass) {
+        WARN("single-pass, camera inside, eye " << eye.x << ": " << wrong << " of " << covered
+                                                << " pixels under-counted");
+        CHECK(wrong <= covered / 10);
+      } else {
+        CHECK(wrong == 0);
+      }
+      CHECK(image.stats.bound_hits == 0);
+    }
+  }
+}
+
+TEST_CASE("non-convex boundary with re-entry: multi-pass exact, single-pass's miss measured",
+          "[render][methods]") {
+  // A U in the xz-plane: 3x1x2 unit cubes without the top middle one. Rays along +x through
+  // the upper half leave the first arm, cross the gap and re-enter the second.
+  MeshBuilder mesh;
+  mesh.add_grid({0, 0, 0}, {3, 1, 2}, 3, 1, 2, 0,
+                [](int i, int, int k) { return !(i == 1 && k == 1); });
+  HostStep step = make_step(mesh, ramp_field);
+  const std::vector<Box3f> cubes{Box3f{{0, 0, 0}, {3, 1, 1}}, Box3f{{0, 0, 1}, {1, 1, 2}},
+                                 Box3f{{2, 0, 1}, {3, 1, 2}}};
+  const CameraView cam =
+      make_camera_view({-4.0f, 0.5f, 1.0f}, {1.5f, 0.5f, 1.0f}, {0, 0, 1}, 20.0f, 32, 32);
+  int covered = 0;
+  Renderer renderer;
+  build_kd(step, 6);
+  renderer.set_step(step.view());
+  const FrameImage multi = renderer.render(cam, ramp_settings(Method::multi_pass));
+  CHECK(count_wrong(multi, cam, cubes, 2e-4, &covered) == 0);
+  CHECK(covered > 300);
+  CHECK(multi.stats.max_layers == 2);  // the re-entry is its own layer
+
+  // Single-pass locates cells by walking from the KD leaf's start cell; where that walk must
+  // leave the block and re-enter (across the gap of the U) it fails, and the re-entered arm is
+  // missed: the limitation the paper accepts (6.2.1). Measured here; never an over-count.
+  const FrameImage single = renderer.render(cam, ramp_settings(Method::single_pass));
+  int over = 0;
+  const int single_wrong = count_wrong(single, cam, cubes, 2e-4, nullptr, &over);
+  const double single_psnr = psnr(single, multi);
+  WARN("single-pass on the re-entrant U: " << single_wrong << " of " << covered
+                                           << " pixels under-counted, PSNR " << single_psnr
+                                           << " dB against the exact multi-pass");
+  CHECK(over == 0);
+  CHECK(single.stats.bound_hits == 0);
+  CHECK(single_psnr > 20.0);
+}
+
+TEST_CASE("NaN values are transparent and counted; never a NaN pixel", "[render][methods]") {
+  HostStep step = hybrid_fixture();
+  const CameraView cam = hybrid_camera(24);
+  Renderer renderer;
+  renderer.set_step(step.view());
+  const FrameImage clean = renderer.render(cam, hybrid_settings(Method::multi_pass));
+  CHECK(clean.stats.nan_samples == 0);
+  // Poison a third of the near-body vertices (values and gradients) and a slab of AMR samples.
+  for (size_t v = 0; v < step.vertex_values.size(); v += 3) {
+    step.vertex_values[v] = NAN;
+    step.vertex_gradients[v] = {NAN, NAN, NAN};
+  }
+  for (size_t i = 0; i < step.amr_values.size(); i += 5) step.amr_values[i] = INFINITY;
+  renderer.set_step(step.view());
+  for (Method method : {Method::multi_pass, Method::single_pass, Method::reference}) {
+    INFO("method " << method_name(method));
+    const FrameImage image = renderer.render(cam, hybrid_settings(method));
+    CHECK(image.stats.nan_samples > 100);
+    CHECK(all_finite(image));
+    for (float d : image.depth) CHECK(!std::isnan(d));
+    // Removing emitters can only make pixels more transparent.
+    int more_opaque = 0;
+    for (size_t i = 0; i < image.rgba.size(); ++i) {
+      if (image.rgba[i].w > clean.rgba[i].w + 0.05f) ++more_opaque;
+    }
+    CHECK(more_opaque == 0);
+  }
+  // Everything NaN: a fully transparent image.
+  for (float& v : step.vertex_values) v = NAN;
+  for (float& v : step.amr_values) v = NAN;
+  renderer.set_step(step.view());
+  const FrameImage empty = renderer.render(cam, hybrid_settings(Method::multi_pass));
+  for (const Vec4f& p : empty.rgba) REQUIRE(p.w == 0.0f);
+  CHECK(empty.stats.nan_samples > 1000);
+}
+
+TEST_CASE("single-pass and multi-pass against the reference on a hybrid step",
+          "[render][methods]") {
+  const HostStep step = hybrid_fixture();
+  Renderer renderer;
+  renderer.set_step(step.view());
+  const CameraView cam = hybrid_camera(40);
+  const FrameImage reference = renderer.render(cam, hybrid_settings(Method::reference));
+  const FrameImage multi = renderer.render(cam, hybrid_settings(Method::multi_pass));
+  const FrameImage single = renderer.render(cam, hybrid_settings(Method::single_pass));
+  RenderSettings no_preint = hybrid_settings(Method::multi_pass);
+  no_preint.preintegration = false;
+  const FrameImage point = renderer.render(cam, no_preint);
+  double coverage = 0.0;
+  for (const Vec4f& p : reference.rgba) coverage += p.w;
+  CHECK(coverage / reference.rgba.size() > 0.2);  // the image is not empty
+  const double psnr_multi = psnr(multi, reference), psnr_single = psnr(single, reference);
+  WARN("PSNR vs reference: multi-pass " << psnr_multi << " dB, single-pass " << psnr_single
+                                        << " dB, multi-pass without pre-integration "
+                                        << psnr(point, reference) << " dB");
+  // Thresholds: 40 dB (RMSE 0.01 over linear RGBA) for both methods on this fixture.
+  CHECK(psnr_multi > 40.0);
+  CHECK(psnr_single > 40.0);
+  CHECK(multi.stats.bound_hits == 0);
+  CHECK(single.stats.bound_hits == 0);
+  CHECK(all_finite(multi));
+  CHECK(all_finite(single));
+}
+
+TEST_CASE("camera inside the AMR domain, outside the near-body grid", "[render][methods]") {
+  const HostStep step = hybrid_fixture();
+  Renderer renderer;
+  renderer.set_step(step.view());
+  const CameraView cam =
+      make_camera_view({4.2f, -1.0f, 3.8f}, {1.5f, 1.5f, 1.5f}, {0, 0, 1}, 60.0f, 32, 32);
+  REQUIRE(step.domain.contains(cam.origin));
+  const FrameImage reference = renderer.render(cam, hybrid_settings(Method::reference));
+  const FrameImage multi = renderer.render(cam, hybrid_settings(Method::multi_pass));
+  const FrameImage single = renderer.render(cam, hybrid_settings(Method::single_pass));
+  WARN("camera in the domain, PSNR vs reference: multi " << psnr(multi, reference) << " dB, single "
+                                                         << psnr(single, reference) << " dB");
+  CHECK(psnr(multi, reference) > 40.0);
+  CHECK(psnr(single, reference) > 40.0);
+}
+
+TEST_CASE("renders are deterministic and settings are validated", "[render][methods]") {
+  const HostStep step = hybrid_fixture();
+  Renderer renderer;
+  renderer.set_step(step.view());
+  const CameraView cam = hybrid_camera(16);
+  const FrameImage a = renderer.render(cam, hybrid_settings(Method::multi_pass));
+  const FrameImage b = renderer.render(cam, hybrid_settings(Method::multi_pass));
+  for (size_t i = 0; i < a.rgba.size(); ++i) REQUIRE(a.rgba[i] == b.rgba[i]);
+  RenderSettings bad = hybrid_settings(Method::multi_pass);
+  bad.transfer_function.resize(1);
+  CHECK_THROWS_AS(renderer.render(cam, bad), hv::Error);
+  bad = hybrid_settings(Method::multi_pass);
+  bad.tf_max = bad.tf_min;
+  CHECK_THROWS_AS(renderer.render(cam, bad), hv::Error);
+  bad = hybrid_settings(Method::multi_pass);
+  bad.fine_samples_per_voxel = 0.0f;
+  CHECK_THROWS_AS(renderer.render(cam, bad), hv::Error);
+  // Single-pass needs the KD stage 2.
+  HostStep no_kd = hybrid_fixture();
+  no_kd.kd_nodes = {KdNode{0.0f, KdNode::pack(KdNode::kLeaf, 0), -1}};
+  Renderer other;
+  other.set_step(no_kd.view());
+  CHECK_THROWS_AS(other.render(cam, hybrid_settings(Method::single_pass)), hv::Error);
+}
