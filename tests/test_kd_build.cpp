@@ -259,6 +259,12 @@ TEST_CASE("stage 2 leaves hold fewer than the threshold and start inside", "[kd_
     for (int32_t v : body.tets[static_cast<size_t>(t)].v) c += vertices[static_cast<size_t>(v)];
     return c * 0.25f;
   };
+  auto tet_box = [&](int32_t t) {
+    Box3f box;
+    for (int32_t v : body.tets[static_cast<size_t>(t)].v)
+      box.extend(vertices[static_cast<size_t>(v)]);
+    return box;
+  };
   auto descend = [&](const Vec3f& p) {
     uint32_t n = 0;
     while (!nodes[n].is_leaf())
@@ -276,7 +282,12 @@ TEST_CASE("stage 2 leaves hold fewer than the threshold and start inside", "[kd_
     // Each leaf keeps the patch of the stage-1 leaf it came from: the finest one there.
     REQUIRE(node.patch_id() == finest_patch_at(amr, leaves[i].box.center()));
     if (held[leaves[i].node] == 0) {
-      REQUIRE(node.child_or_tet == -1);
+      // No centroid here: the start is a tetrahedron reaching in, or -1 when none does.
+      bool reached = false;
+      for (size_t t = 0; t < body.tets.size(); ++t)
+        reached |= overlap_volume(tet_box(static_cast<int32_t>(t)), leaves[i].box) > 0.0;
+      REQUIRE(reached == (node.child_or_tet >= 0));
+      if (reached) REQUIRE(overlap_volume(tet_box(node.child_or_tet), leaves[i].box) > 0.0);
       continue;
     }
     REQUIRE(node.child_or_tet >= 0);
@@ -311,4 +322,35 @@ TEST_CASE("stage 2 on a near-body-only step subdivides its single leaf", "[kd_bu
   }
   std::sort(starts.begin(), starts.end());
   REQUIRE(std::adjacent_find(starts.begin(), starts.end()) == starts.end());
+}
+
+TEST_CASE("a thin stage-1 leaf that the mesh reaches into starts at a reaching tetrahedron",
+          "[kd_build]") {
+  // Level 0: [0, 8) and a one-cell slab [8, 9) in x. One large hexahedron spans x 6.5..8.6:
+  // all its centroids lie left of 8, yet it reaches into the slab.
+  AmrHierarchy amr;
+  amr.patches = {make_patch(0, {{0, 0, 0}, {7, 3, 3}}), make_patch(0, {{8, 0, 0}, {8, 3, 3}})};
+  NearBodyBlock block;
+  block.name = "reach";
+  for (double z : {0.5, 3.5})
+    for (double y : {0.5, 3.5})
+      for (double x : {6.5, 8.6}) block.points.push_back({x, y, z});
+  block.add_cell(CellType::hexahedron, {0, 1, 3, 2, 4, 5, 7, 6});
+  const TetBlock body = tetrahedralize(block);
+  std::vector<Vec3f> vertices;
+  for (const Vec3d& p : body.points) vertices.push_back(Vec3f(p));
+  const KdStage1 stage1 = build_kd_stage1(amr);
+  REQUIRE(stage1.nodes.size() == 3);
+  const KdStage2 stage2 = build_kd_stage2(stage1, make_span(vertices), make_span(body.tets), 16);
+  const std::vector<KdNode> nodes = combine_kd_stages(stage1, stage2);
+  REQUIRE(nodes[2].is_leaf());
+  REQUIRE(nodes[2].patch_id() == 1);
+  REQUIRE(nodes[2].child_or_tet >= 0);
+  REQUIRE(nodes[1].is_leaf());
+  REQUIRE(nodes[1].child_or_tet >= 0);
+  // The reaching tetrahedron really extends past x = 8.
+  float reach = 0.0f;
+  for (int32_t v : body.tets[static_cast<size_t>(nodes[2].child_or_tet)].v)
+    reach = std::max(reach, vertices[static_cast<size_t>(v)].x);
+  REQUIRE(reach > 8.0f);
 }

@@ -33,10 +33,12 @@ struct KdStage2 {
   std::vector<KdNode> nodes;             // appended after stage 1; child offsets are absolute
 };
 // `tets` index into `vertices` (all blocks concatenated, world coordinates). A tetrahedron
-// belongs to the leaf its centroid descends to (left when below the split); a stage-1 leaf
-// with no centroid is not grafted and keeps -1. Every stage-2 leaf holds fewer than
-// `leaf_cells` centroids (unless they coincide) and starts at the tetrahedron whose centroid
-// is nearest its centre. Throws Error(usage) when leaf_cells < 2.
+// belongs to the leaf its centroid descends to (left when below the split). A stage-1 leaf
+// with no centroid that a tetrahedron's bounding box reaches into is grafted as a single leaf
+// starting at the nearest such tetrahedron; one that none reaches keeps -1. Every other
+// stage-2 leaf holds fewer than `leaf_cells` centroids (unless they coincide) and starts at
+// the tetrahedron whose centroid is nearest its centre. Throws Error(usage) when
+// leaf_cells < 2.
 KdStage2 build_kd_stage2(const KdStage1& stage1, Span<const Vec3f> vertices, Span<const Tet> tets,
                          int leaf_cells);
 

@@ -183,6 +183,66 @@ void leaf_boxes(const std::vector<KdNode>& nodes, uint32_t node, const Box3f& bo
   leaf_boxes(nodes, static_cast<uint32_t>(n.child_or_tet) + 1, right, out);
 }
 
+bool boxes_overlap(const Box3f& a, const Box3f& b) {
+  for (int axis = 0; axis < 3; ++axis)
+    if (!(a.lo[axis] < b.hi[axis] && b.lo[axis] < a.hi[axis])) return false;
+  return true;
+}
+
+// For each stage-1 leaf that no centroid falls in but some tetrahedron's bounding box reaches
+// into, the reaching tetrahedron whose centroid is nearest the leaf's centre (else -1), so
+// that cell location still starts inside the mesh in thin leaves at its edge. Only the
+// tetrahedra whose box leaves their own leaf are examined.
+std::vector<int32_t> reaching_tets(const KdStage1& stage1, const std::vector<Box3f>& boxes,
+                                   const std::vector<int64_t>& start, Span<const Vec3f> vertices,
+                                   Span<const Tet> tets, const std::vector<Vec3f>& centroids,
+                                   const std::vector<uint32_t>& leaf_of) {
+  const size_t node_count = stage1.nodes.size();
+  std::vector<int32_t> best(node_count, -1);
+  std::vector<float> best_d2(node_count, 0.0f);
+  auto tet_box = [&](size_t t) {
+    Box3f box;
+    for (int32_t v : tets[t].v) box.extend(vertices[static_cast<uint64_t>(v)]);
+    return box;
+  };
+  std::vector<uint8_t> crossing(tets.size(), 0);
+  parallel_for(
+      0, static_cast<int64_t>(tets.size()),
+      [&](int64_t t) {
+        const Box3f box = tet_box(static_cast<size_t>(t));
+        const Box3f& leaf = boxes[leaf_of[static_cast<size_t>(t)]];
+        for (int a = 0; a < 3; ++a)
+          if (box.lo[a] < leaf.lo[a] || box.hi[a] > leaf.hi[a])
+            crossing[static_cast<size_t>(t)] = 1;
+      },
+      4096);
+  std::vector<uint32_t> stack;
+  for (size_t t = 0; t < tets.size(); ++t) {
+    if (!crossing[t]) continue;
+    const Box3f box = tet_box(t);
+    stack.assign(1, 0);
+    while (!stack.empty()) {
+      const uint32_t n = stack.back();
+      stack.pop_back();
+      if (!boxes_overlap(box, boxes[n])) continue;
+      const KdNode& node = stage1.nodes[n];
+      if (!node.is_leaf()) {
+        stack.push_back(static_cast<uint32_t>(node.child_or_tet));
+        stack.push_back(static_cast<uint32_t>(node.child_or_tet) + 1);
+        continue;
+      }
+      if (start[n + 1] > start[n]) continue;  // holds centroids: stage 2 proper
+      const Vec3f d = centroids[t] - boxes[n].center();
+      const float d2 = dot(d, d);
+      if (best[n] < 0 || d2 < best_d2[n]) {
+        best[n] = static_cast<int32_t>(t);
+        best_d2[n] = d2;
+      }
+    }
+  }
+  return best;
+}
+
 }  // namespace
 
 KdStage2 build_kd_stage2(const KdStage1& stage1, Span<const Vec3f> vertices, Span<const Tet> tets,
@@ -225,6 +285,10 @@ KdStage2 build_kd_stage2(const KdStage1& stage1, Span<const Vec3f> vertices, Spa
   std::vector<int64_t> start(node_count + 1, 0);
   for (uint32_t leaf : leaf_of) ++start[leaf + 1];
   for (size_t n = 0; n < node_count; ++n) start[n + 1] += start[n];
+  std::vector<Box3f> boxes(node_count);
+  leaf_boxes(stage1.nodes, 0, stage1.domain, boxes);
+  const std::vector<int32_t> reach_start =
+      reaching_tets(stage1, boxes, start, vertices, tets, centroids, leaf_of);
   std::vector<Item> order(tets.size());
   {
     std::vector<int64_t> fill(start.begin(), start.end() - 1);
@@ -233,18 +297,22 @@ KdStage2 build_kd_stage2(const KdStage1& stage1, Span<const Vec3f> vertices, Spa
   }
   centroids.clear();
   centroids.shrink_to_fit();
-  std::vector<Box3f> boxes(node_count);
-  leaf_boxes(stage1.nodes, 0, stage1.domain, boxes);
 
   for (uint32_t n = 0; n < node_count; ++n)
-    if (stage1.nodes[n].is_leaf() && start[n + 1] > start[n]) stage2.grafted_leaves.push_back(n);
+    if (stage1.nodes[n].is_leaf() && (start[n + 1] > start[n] || reach_start[n] >= 0))
+      stage2.grafted_leaves.push_back(n);
   const Stage2Builder builder{leaf_cells};
   std::vector<std::vector<KdNode>> subtrees(stage2.grafted_leaves.size());
   parallel_for(0, static_cast<int64_t>(subtrees.size()), [&](int64_t g) {
     const uint32_t leaf = stage2.grafted_leaves[static_cast<size_t>(g)];
-    subtrees[static_cast<size_t>(g)] =
-        builder.build(boxes[leaf], order.data() + start[leaf], order.data() + start[leaf + 1],
-                      stage1.nodes[leaf].patch_id(), 0);
+    const uint32_t patch = stage1.nodes[leaf].patch_id();
+    if (start[leaf + 1] == start[leaf]) {
+      subtrees[static_cast<size_t>(g)] = {
+          {0.0f, KdNode::pack(KdNode::kLeaf, patch), reach_start[leaf]}};
+      return;
+    }
+    subtrees[static_cast<size_t>(g)] = builder.build(boxes[leaf], order.data() + start[leaf],
+                                                     order.data() + start[leaf + 1], patch, 0);
   });
 
   // Each subtree's root replaces its leaf; the rest go after stage 1, child offsets absolute.
