@@ -150,6 +150,23 @@ TEST_CASE("stage 1 splits where it cuts no patch", "[kd_build]") {
   REQUIRE(stage1.nodes[2].patch_id() == 1);
 }
 
+TEST_CASE("stage 1 takes the plane that cuts fewest patches, not the middle", "[kd_build]") {
+  // Level 1 (0.5 wide cells): A below y = 10, B and C above it, split at x = 10. The plane
+  // y = 10 cuts nothing; x = 10 would cut A, x = 20 would cut C.
+  AmrHierarchy amr;
+  amr.refinement_ratios = {2};
+  amr.patches = {make_patch(0, {{0, 0, 0}, {15, 15, 15}}), make_patch(1, {{0, 0, 0}, {19, 9, 31}}),
+                 make_patch(1, {{0, 10, 0}, {9, 31, 31}}),
+                 make_patch(1, {{10, 10, 0}, {31, 31, 31}})};
+  const KdStage1 stage1 = build_kd_stage1(amr);
+  REQUIRE(stage1.nodes[0].axis() == 1);
+  REQUIRE(stage1.nodes[0].split == 5.0f);
+  std::vector<Leaf> leaves;
+  check_stage1(amr, stage1, leaves);
+  // A, B, C and the uncovered corner x >= 10, y < 5 that keeps the level-0 patch.
+  REQUIRE(leaves.size() == 4);
+}
+
 TEST_CASE("stage 1 holds on random nested hierarchies", "[kd_build]") {
   std::mt19937 rng(17);
   for (int trial = 0; trial < 10; ++trial) {
