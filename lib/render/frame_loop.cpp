@@ -1,5 +1,6 @@
 #include "render/frame_loop.h"
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -11,6 +12,7 @@
 #include "core/error.h"
 #include "core/progress.h"
 #include "io/image_output.h"
+#include "stream/interrupt.h"
 
 namespace hv {
 namespace {
@@ -161,7 +163,7 @@ const char* frame_status_name(FrameStatus status) {
 }
 
 ExitCode FrameLoopResult::exit_code() const {
-  if (failed == 0) return ExitCode::ok;
+  if (failed == 0) return interrupted_by != 0 ? ExitCode::partial : ExitCode::ok;
   if (rendered + skipped > 0) return ExitCode::partial;
   for (const FrameRecord& f : frames)
     if (f.status == FrameStatus::failed) return f.error_code;
@@ -173,12 +175,38 @@ FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& optio
   check_frame_pattern(options.output_pattern);
   const auto run_start = Clock::now();
   FrameLoopResult result;
-  source.set_schedule(options.schedule);
+  // Which frames will be skipped is known before the loop, so the source does not fetch their
+  // steps.
+  const auto frame_count = static_cast<int64_t>(options.schedule.size());
+  std::vector<char> keep(options.schedule.size(), 0);
+  std::vector<int64_t> to_fetch = options.schedule;
+  for (int64_t frame = 0; frame < frame_count && !options.force; ++frame) {
+    const FrameFiles files = frame_files(options, frame);
+    bool all_exist = true;
+    for (const std::string& f : {files.exr, files.png})
+      if (!f.empty()) all_exist = all_exist && fs::exists(f);
+    keep[static_cast<size_t>(frame)] = all_exist;
+    if (all_exist) to_fetch[static_cast<size_t>(frame)] = kSkippedFrame;
+  }
+  source.set_schedule(to_fetch);
+  std::optional<InterruptGuard> interrupts;
+  if (options.handle_interrupts) {
+    reset_interrupt();  // what counts is a signal during this run
+    interrupts.emplace();
+  }
 
   Progress progress("frames", options.schedule.size(), parse_progress_mode(options.progress));
   int64_t renderer_step = -1;
   std::optional<RenderSettings> settings;
-  for (int64_t frame = 0; frame < static_cast<int64_t>(options.schedule.size()); ++frame) {
+  for (int64_t frame = 0; frame < frame_count; ++frame) {
+    if (options.handle_interrupts && interrupt_requested()) {
+      result.interrupted_by = interrupt_signal();
+      spdlog::warn(
+          "interrupted (signal {}) after {} of {} frames; frames finished so far are "
+          "complete, a rerun skips them",
+          result.interrupted_by, frame, frame_count);
+      break;
+    }
     FrameRecord record;
     record.frame = frame;
     record.step = options.schedule[static_cast<size_t>(frame)];
@@ -188,9 +216,7 @@ FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& optio
     for (const std::string& f : {files.exr, files.png})
       if (!f.empty()) record.files.push_back(f);
 
-    bool all_exist = !options.force;
-    for (const std::string& f : record.files) all_exist = all_exist && fs::exists(f);
-    if (all_exist) {
+    if (keep[static_cast<size_t>(frame)]) {
       record.status = FrameStatus::skipped;
       ++result.skipped;
       result.frames.push_back(std::move(record));
@@ -202,6 +228,7 @@ FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& optio
       auto t0 = Clock::now();
       AcquiredStep step = source.acquire(frame, record.step);
       record.bytes_read = step.bytes_read;
+      record.cache = step.cache;
       record.time = step.time;
       record.load_ms = seconds_since(t0) * 1e3;
 
@@ -245,12 +272,14 @@ FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& optio
       spdlog::debug("frame {} (step {}): load {:.1f} ms, render {:.1f} ms, write {:.1f} ms", frame,
                     record.step, record.load_ms, record.render_ms, record.write_ms);
     } catch (const Error& e) {
+      renderer_step = -1;  // the source may have let the renderer's step go
       record.status = FrameStatus::failed;
       record.error = e.what();
       record.error_code = e.code();
       ++result.failed;
       spdlog::error("frame {} (step {}) failed: {}", frame, record.step, e.what());
     } catch (const std::exception& e) {
+      renderer_step = -1;
       record.status = FrameStatus::failed;
       record.error = e.what();
       record.error_code = ExitCode::runtime;
@@ -272,6 +301,8 @@ void write_frame_stats(const std::string& path, const Scene& scene, const FrameL
   json failed = json::array();
   uint64_t bytes = 0, nan_samples = 0, rays = 0, bound_hits = 0;
   double render_ms = 0, load_ms = 0, write_ms = 0;
+  double wait_ms = 0, cache_load_ms = 0;
+  bool cached = false;
   for (const FrameRecord& f : result.frames) {
     json entry = {{"frame", f.frame},      {"step", f.step},
                   {"time", f.time},        {"status", frame_status_name(f.status)},
@@ -285,6 +316,19 @@ void write_frame_stats(const std::string& path, const Scene& scene, const FrameL
       entry["bound_hits"] = f.render_stats.bound_hits;
       entry["max_layers"] = f.render_stats.max_layers;
       entry["renderer_ms"] = f.render_stats.ms;
+    }
+    if (f.cache) {
+      // The load's stages are reported by the first frame that used that load.
+      const StepLoadStats& c = *f.cache;
+      entry["source"] = cache_level_name(c.source);
+      entry["wait_ms"] = c.wait_s * 1e3;
+      entry["read_ms"] = c.read_s * 1e3;
+      entry["decompress_ms"] = c.decompress_s * 1e3;
+      entry["reconstruct_ms"] = c.reconstruct_s * 1e3;
+      entry["upload_ms"] = c.upload_s * 1e3;
+      wait_ms += c.wait_s * 1e3;
+      cache_load_ms += c.load_s() * 1e3;
+      cached = true;
     }
     if (f.status == FrameStatus::failed) {
       entry["error"] = f.error;
@@ -329,6 +373,15 @@ void write_frame_stats(const std::string& path, const Scene& scene, const FrameL
       {"exit_code", static_cast<int>(result.exit_code())},
   };
   if (result.range_resolved) doc["range"] = {result.range.lo, result.range.hi};
+  if (cached) {
+    // The share of the load time (read, decompress, reconstruct, upload) that rendering hid:
+    // what the frames did not wait for.
+    doc["totals"]["wait_ms"] = wait_ms;
+    doc["totals"]["cache_load_ms"] = cache_load_ms;
+    doc["totals"]["load_hidden_share"] =
+        cache_load_ms > 0 ? std::clamp(1.0 - wait_ms / cache_load_ms, 0.0, 1.0) : 1.0;
+  }
+  if (result.interrupted_by != 0) doc["interrupted_by_signal"] = result.interrupted_by;
 
   const std::string temp = temporary_path_for(path);
   {

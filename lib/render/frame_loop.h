@@ -21,6 +21,7 @@
 #include "core/host_step.h"
 #include "render/renderer.h"
 #include "render/scene.h"
+#include "stream/step_cache.h"
 
 namespace hv {
 
@@ -32,6 +33,8 @@ struct AcquiredStep {
   std::shared_ptr<const void> owner;
   uint64_t bytes_read = 0;  // read from the store for this acquire (0: already resident)
   double load_s = 0.0;      // time spent getting the step (reading or waiting)
+  // From the cache hierarchy: where the step came from, the wait, the load's stage times.
+  std::optional<StepLoadStats> cache;
 };
 
 class StepSource {
@@ -87,6 +90,9 @@ struct FrameLoopOptions {
   Box3f domain;                    // the data's domain: automatic camera and unit distance
   std::string field;               // the variable rendered (for the stats)
   std::string progress = "auto";   // auto | always | never
+  // SIGINT/SIGTERM stop the loop between frames (every finished frame complete, no partial
+  // file) instead of ending the process; the handlers are put back afterwards.
+  bool handle_interrupts = true;
 };
 
 enum class FrameStatus { rendered, skipped, failed };
@@ -103,6 +109,7 @@ struct FrameRecord {
   uint64_t bytes_read = 0;
   double load_ms = 0.0, render_ms = 0.0, write_ms = 0.0;
   FrameStats render_stats;
+  std::optional<StepLoadStats> cache;  // with the cache hierarchy as the step source
 };
 
 struct FrameLoopResult {
@@ -111,9 +118,10 @@ struct FrameLoopResult {
   bool range_resolved = false;
   int64_t rendered = 0, skipped = 0, failed = 0;
   double total_s = 0.0;
+  int interrupted_by = 0;  // the signal that stopped the loop early (frames after it absent)
 
-  // 0 when nothing failed; 5 (partial) when some frames failed and others are there; the
-  // first failure's code when no frame could be produced.
+  // 0 when nothing failed; 5 (partial) when some frames failed and others are there, or the
+  // run was interrupted; the first failure's code when no frame could be produced.
   ExitCode exit_code() const;
 };
 
