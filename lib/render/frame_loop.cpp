@@ -12,7 +12,7 @@
 #include "core/error.h"
 #include "core/progress.h"
 #include "io/image_output.h"
-#include "stream/interrupt.h"
+#include "stream/step_priority.h"
 
 namespace hv {
 namespace {
@@ -173,40 +173,33 @@ ExitCode FrameLoopResult::exit_code() const {
 FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& options,
                                StepSource& source, FrameRenderer& renderer) {
   check_frame_pattern(options.output_pattern);
+  // SIGINT/SIGTERM are checked between frames: what counts is a signal during this run.
+  std::optional<InterruptGuard> interrupts;
+  if (options.handle_interrupts) {
+    reset_interrupt();
+    interrupts.emplace();
+  }
   const auto run_start = Clock::now();
   FrameLoopResult result;
-  // Which frames will be skipped is known before the loop, so the source does not fetch their
-  // steps.
-  const auto frame_count = static_cast<int64_t>(options.schedule.size());
-  std::vector<char> keep(options.schedule.size(), 0);
-  std::vector<int64_t> to_fetch = options.schedule;
+  // Frames whose files all exist are kept; the source is told so (kSkippedFrame) and fetches
+  // nothing for them.
+  const int64_t frame_count = static_cast<int64_t>(options.schedule.size());
+  std::vector<bool> kept(static_cast<size_t>(frame_count), false);
+  std::vector<int64_t> fetch_schedule = options.schedule;
   for (int64_t frame = 0; frame < frame_count && !options.force; ++frame) {
     const FrameFiles files = frame_files(options, frame);
     bool all_exist = true;
     for (const std::string& f : {files.exr, files.png})
       if (!f.empty()) all_exist = all_exist && fs::exists(f);
-    keep[static_cast<size_t>(frame)] = all_exist;
-    if (all_exist) to_fetch[static_cast<size_t>(frame)] = kSkippedFrame;
+    kept[static_cast<size_t>(frame)] = all_exist;
+    if (all_exist) fetch_schedule[static_cast<size_t>(frame)] = kSkippedFrame;
   }
-  source.set_schedule(to_fetch);
-  std::optional<InterruptGuard> interrupts;
-  if (options.handle_interrupts) {
-    reset_interrupt();  // what counts is a signal during this run
-    interrupts.emplace();
-  }
+  source.set_schedule(fetch_schedule);
 
   Progress progress("frames", options.schedule.size(), parse_progress_mode(options.progress));
   int64_t renderer_step = -1;
   std::optional<RenderSettings> settings;
   for (int64_t frame = 0; frame < frame_count; ++frame) {
-    if (options.handle_interrupts && interrupt_requested()) {
-      result.interrupted_by = interrupt_signal();
-      spdlog::warn(
-          "interrupted (signal {}) after {} of {} frames; frames finished so far are "
-          "complete, a rerun skips them",
-          result.interrupted_by, frame, frame_count);
-      break;
-    }
     FrameRecord record;
     record.frame = frame;
     record.step = options.schedule[static_cast<size_t>(frame)];
@@ -216,7 +209,7 @@ FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& optio
     for (const std::string& f : {files.exr, files.png})
       if (!f.empty()) record.files.push_back(f);
 
-    if (keep[static_cast<size_t>(frame)]) {
+    if (kept[static_cast<size_t>(frame)]) {
       record.status = FrameStatus::skipped;
       ++result.skipped;
       result.frames.push_back(std::move(record));
@@ -224,6 +217,14 @@ FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& optio
       continue;
     }
 
+    if (interrupts && interrupt_requested()) {
+      result.interrupted_by = interrupt_signal();
+      spdlog::warn(
+          "interrupted (signal {}) before frame {} of {}; the frames written are "
+          "complete and a rerun skips them",
+          result.interrupted_by, frame, frame_count);
+      break;
+    }
     try {
       auto t0 = Clock::now();
       AcquiredStep step = source.acquire(frame, record.step);
@@ -272,14 +273,12 @@ FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& optio
       spdlog::debug("frame {} (step {}): load {:.1f} ms, render {:.1f} ms, write {:.1f} ms", frame,
                     record.step, record.load_ms, record.render_ms, record.write_ms);
     } catch (const Error& e) {
-      renderer_step = -1;  // the source may have let the renderer's step go
       record.status = FrameStatus::failed;
       record.error = e.what();
       record.error_code = e.code();
       ++result.failed;
       spdlog::error("frame {} (step {}) failed: {}", frame, record.step, e.what());
     } catch (const std::exception& e) {
-      renderer_step = -1;
       record.status = FrameStatus::failed;
       record.error = e.what();
       record.error_code = ExitCode::runtime;

@@ -21,6 +21,7 @@
 #include "core/host_step.h"
 #include "render/renderer.h"
 #include "render/scene.h"
+#include "stream/interrupt.h"
 #include "stream/step_cache.h"
 
 namespace hv {
