@@ -35,9 +35,14 @@ double seconds_since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-// Touches the step's values for `duration`, like a renderer sampling the field.
-double fake_render(const StepView& view, std::chrono::duration<double> duration) {
+// Touches the step's values for `duration`, like a renderer sampling the field; or, with
+// `sleep`, waits that long, as the render thread does while the GPU renders.
+double fake_render(const StepView& view, std::chrono::duration<double> duration, bool sleep) {
   const auto start = Clock::now();
+  if (sleep) {
+    std::this_thread::sleep_for(duration);
+    return view.vertex_values.empty() ? 0.0 : view.vertex_values[0];
+  }
   double sum = 0.0;
   uint64_t index = 0;
   const uint64_t count = std::max<uint64_t>(view.vertex_values.size(), 1);
@@ -58,11 +63,14 @@ int main(int argc, char** argv) {
   int64_t steps = 24, frames = 48;
   double step_mib = 64, read_ms = 30, render_ms = 40;
   std::string host_cache, store, field;
+  bool render_sleep = false;
   app.add_option("--steps", steps, "synthetic series length")->check(CLI::Range(2, 100000));
   app.add_option("--frames", frames, "frames (frame i shows step i mod steps)");
   app.add_option("--step-mib", step_mib, "synthetic step size (MiB)");
   app.add_option("--read-ms", read_ms, "simulated disk latency per synthetic step (ms)");
   app.add_option("--render-ms", render_ms, "render time per frame (ms)");
+  app.add_flag("--render-sleep", render_sleep,
+               "the render thread waits instead of computing (as with a GPU renderer)");
   app.add_option("--host-cache", host_cache, "L2 capacity (default: 4 steps)");
   app.add_option("--store", store, "read the steps from this store instead");
   app.add_option("--field", field, "the variable to read from --store");
@@ -121,7 +129,8 @@ int main(int argc, char** argv) {
     const PackedStep resident = pack_step(loader(0, times), false);
     start = Clock::now();
     double checksum = 0.0;
-    for (int64_t f = 0; f < frames; ++f) checksum += fake_render(resident.view(), render_time);
+    for (int64_t f = 0; f < frames; ++f)
+      checksum += fake_render(resident.view(), render_time, render_sleep);
     const double render_per_frame = seconds_since(start) / static_cast<double>(frames);
 
     // pipelined: through the cache, which starts reading at construction; the clock starts at
@@ -133,7 +142,7 @@ int main(int argc, char** argv) {
     for (int64_t f = 0; f < frames; ++f) {
       const auto frame_start = Clock::now();
       StepLease lease = cache.acquire_frame(f);
-      checksum += fake_render(lease.view(), render_time);
+      checksum += fake_render(lease.view(), render_time, render_sleep);
       wait += lease.stats().wait_s;
       load += lease.stats().load_s();
       if (f == 0) first_frame = seconds_since(frame_start);
