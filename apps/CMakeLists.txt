@@ -1,6 +1,6 @@
 foreach(app hv-preprocess hv-render hv-inspect hv-synth)
   file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${app}/*.cpp)
   add_executable(${app} ${_srcs})
-  target_link_libraries(${app} PRIVATE hv_render hv_warnings)
+  target_link_libraries(${app} PRIVATE hv_render hv_synth hv_warnings)
   set_target_properties(${app} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 endforeach()

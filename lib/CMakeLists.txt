@@ -23,6 +23,9 @@ if(HV_HAVE_CUDA AND TARGET hv_stream)
   target_link_libraries(hv_stream PRIVATE CUDA::cudart)
 endif()
 
+# hv-synth's synthetic datasets, written through VTK's XML writers.
+hv_library(hv_synth synth PUBLIC hv_io PRIVATE ${VTK_LIBRARIES})
+
 set(_render_deps hv_stream tomlplusplus::tomlplusplus)
 if(HV_HAVE_CUDA)
   list(APPEND _render_deps hv_cuda)

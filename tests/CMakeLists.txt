@@ -5,7 +5,7 @@ file(GLOB _test_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_library(hv_catch_main OBJECT catch_main.cpp)
 target_link_libraries(hv_catch_main PUBLIC Catch2::Catch2)
 add_executable(hv_tests ${_test_srcs} $<TARGET_OBJECTS:hv_catch_main>)
-target_link_libraries(hv_tests PRIVATE hv_render Catch2::Catch2 hv_warnings)
+target_link_libraries(hv_tests PRIVATE hv_render hv_synth Catch2::Catch2 hv_warnings)
 target_compile_definitions(hv_tests PRIVATE
   HV_TEST_BINARY_DIR="${PROJECT_BINARY_DIR}" HV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # TetGen is AGPL: linked into the tests only, never into the shipped tools.

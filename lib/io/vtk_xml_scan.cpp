@@ -340,12 +340,8 @@ VtkXmlFile scan_vtk_xml(const std::string& path, const std::string& expected_typ
            "data; {} bytes)",
            path, what, file.file_size);
     file.appended_end = file.file_size - tail_size + close;
-    // Whitespace before the closing tag belongs to the markup, not to the data.
-    while (file.appended_end > file.appended_begin) {
-      const char c = read_range(in, file.appended_end - 1, 1)[0];
-      if (c != '\n' && c != ' ' && c != '\r' && c != '\t') break;
-      --file.appended_end;
-    }
+    // The whitespace VTK puts before the closing tag counts as data here: raw binary may end
+    // in bytes that look like whitespace, so the bound stays a few bytes loose instead.
   } else if (!open.empty()) {
     fail(ExitCode::invalid_input, "{}: {} is truncated (<{}> opened at line {} is never closed)",
          path, what, open.back(), open_lines.back());
