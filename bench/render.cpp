@@ -8,6 +8,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <string>
 #include <vector>
 
@@ -76,23 +77,27 @@ int main(int argc, char** argv) {
 
   for (int size : sizes) {
     for (Method method : {Method::single_pass, Method::multi_pass}) {
-      double best = 1e30;
+      double best = 1e30, best_cpu = 1e30;
       FrameImage image;
       for (int r = 0; r < repeats; ++r) {
+        const std::clock_t cpu0 = std::clock();
         image = renderer.render(camera(size), settings_for(method));
+        const double cpu_ms = 1000.0 * double(std::clock() - cpu0) / CLOCKS_PER_SEC;
         best = std::min(best, image.stats.ms);
+        best_cpu = std::min(best_cpu, cpu_ms);
       }
+      // Process CPU time next to wall time: on a shared machine the wall time says little.
       std::printf(
-          "%dx%d %-6s %9.1f ms/frame (best of %d)  steps %llu  layers<=%d  nan %llu  "
-          "bound hits %llu\n",
-          size, size, method_name(method), best, repeats, (unsigned long long)image.stats.steps,
-          image.stats.max_layers, (unsigned long long)image.stats.nan_samples,
-          (unsigned long long)image.stats.bound_hits);
+          "%dx%d %-6s %9.1f ms/frame wall, %9.1f ms CPU (best of %d)  steps %llu  "
+          "layers<=%d  nan %llu  bound hits %llu\n",
+          size, size, method_name(method), best, best_cpu, repeats,
+          (unsigned long long)image.stats.steps, image.stats.max_layers,
+          (unsigned long long)image.stats.nan_samples, (unsigned long long)image.stats.bound_hits);
     }
   }
   const FrameImage reference =
       renderer.render(camera(reference_size), settings_for(Method::reference));
-  std::printf("%dx%d reference %9.1f ms/frame\n", reference_size, reference_size,
+  std::printf("%dx%d reference %9.1f ms/frame wall\n", reference_size, reference_size,
               reference.stats.ms);
   for (Method method : {Method::single_pass, Method::multi_pass}) {
     const FrameImage image = renderer.render(camera(reference_size), settings_for(method));

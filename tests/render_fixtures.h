@@ -1,7 +1,6 @@
 // Small near-body and AMR fixtures for the ray-casting tests, built in code: tetrahedra of
 // Kuhn-split cubes (conforming across cubes), per-block connectivity and boundary triangles,
-// analytic fields, one-patch AMR levels and a hand-built hybrid KD-tree (stage 1 by explicit
-// patch boxes, stage 2 by median splits of tetrahedron centroids).
+// analytic fields, AMR patches on one lattice and the hybrid KD-tree of lib/kdtree.
 #pragma once
 
 #include <algorithm>
@@ -13,9 +12,11 @@
 
 #include "core/host_step.h"
 #include "core/math.h"
+#include "kdtree/kd_build.h"
 #include "kernels/camera.h"
 #include "kernels/render_params.h"
 #include "kernels/tet_walk.h"
+#include "mesh/hybrid_step.h"
 #include "render/renderer.h"
 
 namespace hv::test {
@@ -152,98 +153,38 @@ inline void add_patch(HostStep& step, const Box3f& bounds, int level, float h, c
   step.domain.extend(bounds);
 }
 
-// Hybrid KD-tree (a test stand-in for lib/kdtree's builder): leaves are cut at every patch box face
-// (stage 1 for nested boxes), each pointing at the finest patch containing it; then leaves with
-// more than `leaf_cells` tetrahedron centroids are split at the median centroid (stage 2). Leaves
-// keep a tetrahedron whose centroid they contain.
-struct KdBuilder {
-  const HostStep& step;
-  int leaf_cells;
-  std::vector<KdNode> nodes;
-
-  uint32_t finest_patch(const Box3f& box) const {
-    uint32_t best = KdNode::kNoPatch;
-    const Vec3f c = box.center();
-    for (size_t i = 0; i < step.patches.size(); ++i) {
-      const Box3f& b = step.patches[i].bounds;
-      if (b.contains(c) &&
-          (best == KdNode::kNoPatch || step.patches[i].level > step.patches[best].level))
-        best = uint32_t(i);
-    }
-    return best;
-  }
-
-  void build(size_t index, const Box3f& box, std::vector<int32_t> cells, int depth) {
-    // Stage 1: a patch face strictly inside the box splits it.
-    for (const AmrPatchView& patch : step.patches) {
-      for (int axis = 0; axis < 3; ++axis) {
-        for (float plane : {patch.bounds.lo[axis], patch.bounds.hi[axis]}) {
-          if (plane > box.lo[axis] + 1e-6f && plane < box.hi[axis] - 1e-6f &&
-              patch.bounds.overlaps(box)) {
-            split(index, box, std::move(cells), axis, plane, depth);
-            return;
-          }
-        }
-      }
-    }
-    if (int(cells.size()) > leaf_cells && depth < 40) {
-      const Vec3f size = box.size();
-      const int axis = size.x >= size.y && size.x >= size.z ? 0 : (size.y >= size.z ? 1 : 2);
-      std::vector<float> keys;
-      for (int32_t t : cells) keys.push_back(tet_centroid(step.view(), t)[axis]);
-      std::nth_element(keys.begin(), keys.begin() + keys.size() / 2, keys.end());
-      float plane = keys[keys.size() / 2];
-      if (plane > box.lo[axis] && plane < box.hi[axis]) {
-        split(index, box, std::move(cells), axis, plane, depth);
-        return;
-      }
-    }
-    nodes[index].split = 0;
-    nodes[index].axis_and_patch = KdNode::pack(KdNode::kLeaf, finest_patch(box));
-    nodes[index].child_or_tet = cells.empty() ? overlapping_tet(box) : cells.front();
-  }
-
-  // A leaf without centroids may still overlap tetrahedra: it needs a start cell too, or the
-  // single-pass method never probes the grid there. The nearest overlapping one is taken.
-  int32_t overlapping_tet(const Box3f& box) const {
-    int32_t best = -1;
-    float best_dist = 1e30f;
-    const StepView view = step.view();
-    for (size_t t = 0; t < step.tets.size(); ++t) {
-      Box3f tb;
-      for (int k = 0; k < 4; ++k) tb.extend(step.vertices[step.tets[t].v[k]]);
-      if (!tb.overlaps(box)) continue;
-      const float d = length(tet_centroid(view, int32_t(t)) - box.center());
-      if (d < best_dist) best_dist = d, best = int32_t(t);
-    }
-    return best;
-  }
-
-  void split(size_t index, const Box3f& box, std::vector<int32_t> cells, int axis, float plane,
-             int depth) {
-    Box3f left = box, right = box;
-    left.hi[axis] = plane;
-    right.lo[axis] = plane;
-    std::vector<int32_t> lc, rc;
-    for (int32_t t : cells) (tet_centroid(step.view(), t)[axis] < plane ? lc : rc).push_back(t);
-    const size_t child = nodes.size();
-    nodes.emplace_back();
-    nodes.emplace_back();
-    nodes[index].split = plane;
-    nodes[index].axis_and_patch = KdNode::pack(uint32_t(axis), KdNode::kNoPatch);
-    nodes[index].child_or_tet = int32_t(child);
-    build(child, left, std::move(lc), depth + 1);
-    build(child + 1, right, std::move(rc), depth + 1);
-  }
-};
-
+// The hybrid KD-tree of lib/kdtree (stage 1 by Algorithm 1 over an AmrHierarchy mirroring
+// the step's patches, which must lie on one lattice with ratio 2; stage 2 over the tetrahedra).
 inline void build_kd(HostStep& step, int leaf_cells = 8) {
-  KdBuilder builder{step, leaf_cells, {}};
-  builder.nodes.emplace_back();
-  std::vector<int32_t> cells(step.tets.size());
-  for (size_t i = 0; i < cells.size(); ++i) cells[i] = int32_t(i);
-  builder.build(0, step.domain, std::move(cells), 0);
-  step.kd_nodes = std::move(builder.nodes);
+  AmrHierarchy amr;
+  int32_t levels = 0;
+  const AmrPatchView* root = nullptr;
+  for (const AmrPatchView& p : step.patches) {
+    levels = std::max(levels, p.level + 1);
+    if (p.level == 0 && !root) root = &p;
+  }
+  if (root) {
+    amr.origin = Vec3d(root->bounds.lo);
+    amr.spacing = Vec3d(root->spacing);
+    amr.refinement_ratios.assign(size_t(std::max(levels - 1, 0)), 2);
+    for (const AmrPatchView& p : step.patches) {
+      AmrPatch patch;
+      patch.level = p.level;
+      for (int axis = 0; axis < 3; ++axis) {
+        const double h = double(p.spacing[axis]);
+        patch.box.lo[axis] = int32_t(std::lround((p.bounds.lo[axis] - amr.origin[axis]) / h));
+        patch.box.hi[axis] = int32_t(std::lround((p.bounds.hi[axis] - amr.origin[axis]) / h)) - 1;
+      }
+      amr.patches.push_back(std::move(patch));
+    }
+  }
+  Box3f near_body;
+  for (const Vec3f& v : step.vertices) near_body.extend(v);
+  const KdStage1 stage1 = build_kd_stage1(amr, near_body);
+  const KdStage2 stage2 =
+      build_kd_stage2(stage1, make_span(step.vertices), make_span(step.tets), leaf_cells);
+  step.kd_nodes = combine_kd_stages(stage1, stage2);
+  step.domain = stage1.domain;
 }
 
 // A transfer function of `n` entries over [lo, hi] from per-value colour and extinction.

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "kernels/multi_pass.h"
 #include "render_fixtures.h"
 
 using namespace hv;
@@ -161,7 +162,7 @@ TEST_CASE("non-convex boundary with re-entry: multi-pass exact, single-pass's mi
                                            << " dB against the exact multi-pass");
   CHECK(over == 0);
   CHECK(single.stats.bound_hits == 0);
-  CHECK(single_psnr > 20.0);
+  CHECK(single_psnr > 40.0);
 }
 
 TEST_CASE("NaN values are transparent and counted; never a NaN pixel", "[render][methods]") {
@@ -267,4 +268,36 @@ TEST_CASE("renders are deterministic and settings are validated", "[render][meth
   Renderer other;
   other.set_step(no_kd.view());
   CHECK_THROWS_AS(other.render(cam, hybrid_settings(Method::single_pass)), hv::Error);
+}
+
+TEST_CASE("multi-pass run pass by pass over the image (as the GPU launches it) equals the CPU",
+          "[render][methods]") {
+  const HostStep step = hybrid_fixture();
+  Renderer renderer;
+  renderer.set_step(step.view());
+  const CameraView cam = hybrid_camera(24);
+  const RenderSettings settings = hybrid_settings(Method::multi_pass);
+  const FrameImage cpu = renderer.render(cam, settings);
+  const PreparedFrame frame = renderer.prepare(cam, settings);
+  const size_t n = size_t(cam.width) * cam.height;
+  std::vector<MultiPassRay> rays(n);
+  for (size_t i = 0; i < n; ++i) {
+    multi_pass_begin(frame.params, int(i % cam.width), int(i / cam.width), rays[i]);
+  }
+  int passes = 0;
+  for (;; ++passes) {
+    int peeled = 0;
+    for (size_t i = 0; i < n; ++i) {
+      peeled += multi_pass_peel(frame.params, int(i % cam.width), int(i / cam.width), rays[i]);
+    }
+    if (peeled == 0) break;
+  }
+  CHECK(passes >= 2);  // the two overlapping blocks are two layers somewhere
+  for (size_t i = 0; i < n; ++i) {
+    Vec4f rgba;
+    float depth;
+    multi_pass_end(frame.params, int(i % cam.width), int(i / cam.width), rays[i], rgba, depth);
+    REQUIRE(rgba == cpu.rgba[i]);
+    REQUIRE((depth == cpu.depth[i] || (std::isinf(depth) && std::isinf(cpu.depth[i]))));
+  }
 }

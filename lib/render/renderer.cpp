@@ -86,6 +86,15 @@ void Renderer::set_step(const StepView& step) {
 
 FrameImage Renderer::render(const CameraView& camera, const RenderSettings& settings) {
   const auto start = std::chrono::steady_clock::now();
+  const PreparedFrame frame = prepare(camera, settings);
+  FrameImage image;
+  render_cpu(frame.params, frame.method, image);
+  image.stats.ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  return image;
+}
+
+PreparedFrame Renderer::prepare(const CameraView& camera, const RenderSettings& settings) {
   State& s = *state_;
   HV_CHECK_MSG(s.has_step, "Renderer::render before set_step");
   if (camera.width <= 0 || camera.height <= 0) {
@@ -107,12 +116,17 @@ FrameImage Renderer::render(const CameraView& camera, const RenderSettings& sett
          "method single: the step's KD-tree has no stage 2 (no leaf has a start tetrahedron); "
          "preprocess with the KD stage 2 or use method multi");
   }
-  const TfTable table = build_tf_table(settings);
-
-  RenderParams params;
+  PreparedFrame frame;
+  frame.method = settings.method;
+  TfTable table = build_tf_table(settings);
+  frame.tf_entries = std::move(table.entries);
+  table.entries.clear();
+  RenderParams& params = frame.params;
   params.step = step;
   params.camera = camera;
-  params.tf = table.view();
+  params.tf.entries = make_span(frame.tf_entries);
+  params.tf.tf_min = table.tf_min;
+  params.tf.scale = static_cast<float>(frame.tf_entries.size() - 1) / (table.tf_max - table.tf_min);
   params.preintegration = settings.preintegration ? 1 : 0;
   params.background = settings.background;
   const Lighting& light = settings.lighting;
@@ -143,7 +157,7 @@ FrameImage Renderer::render(const CameraView& camera, const RenderSettings& sett
   params.empty_step = s.typical_edge > 0.0f ? 0.25f * s.typical_edge : cell;
   params.reference_step = settings.reference_step > 0.0f ? settings.reference_step : 0.2f * cell;
 
-  std::vector<int32_t> camera_tets;
+  std::vector<int32_t>& camera_tets = frame.camera_tets;
   const bool needs_tet_bvh =
       settings.method == Method::reference ||
       (settings.method == Method::single_pass && step.block_count > 1) ||
@@ -164,12 +178,7 @@ FrameImage Renderer::render(const CameraView& camera, const RenderSettings& sett
     }
   }
   params.camera_tets = make_span(camera_tets);
-
-  FrameImage image;
-  render_cpu(params, settings.method, image);
-  image.stats.ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-  return image;
+  return frame;
 }
 
 }  // namespace hv

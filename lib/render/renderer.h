@@ -10,6 +10,7 @@
 
 #include "core/math.h"
 #include "kernels/camera.h"
+#include "kernels/render_params.h"
 #include "kernels/step_view.h"
 
 namespace hv {
@@ -74,6 +75,24 @@ struct FrameImage {
   FrameStats stats;
 };
 
+// One frame ready for a backend: the POD parameters every per-pixel kernel reads and the host
+// buffers of this frame their spans point into. The step's own buffers and the per-step BVHs
+// (params.boundary_bvh, tet_bvh and their items) belong to the caller and the Renderer. A GPU
+// backend uploads all of them and repoints the spans; kernels/multi_pass.h has the per-pass
+// entry points. Move-only: the spans point into the vectors.
+struct PreparedFrame {
+  RenderParams params;
+  Method method = Method::multi_pass;
+  std::vector<Vec4f> tf_entries;     // params.tf.entries
+  std::vector<int32_t> camera_tets;  // params.camera_tets
+
+  PreparedFrame() = default;
+  PreparedFrame(PreparedFrame&&) = default;
+  PreparedFrame& operator=(PreparedFrame&&) = default;
+  PreparedFrame(const PreparedFrame&) = delete;
+  PreparedFrame& operator=(const PreparedFrame&) = delete;
+};
+
 class Renderer {
  public:
   Renderer();
@@ -81,12 +100,16 @@ class Renderer {
   Renderer(Renderer&&) noexcept;
   Renderer& operator=(Renderer&&) noexcept;
 
-  // Builds the per-step acceleration data (BVHs) once; the step's buffers must outlive every
-  // render() of it. Cheap to call again with the same step only if the caller avoids it.
+  // Builds the per-step acceleration data (BVHs); every call rebuilds it, so call it once per
+  // step. The step's buffers must outlive every render() and prepare() of it.
   void set_step(const StepView& step);
   // Throws hv::Error(usage) for settings that cannot be rendered (fewer than 2 transfer-function
   // entries, tf_max <= tf_min, non-positive sampling rates, single-pass without KD-tree).
   FrameImage render(const CameraView& camera, const RenderSettings& settings);
+  // The frame render() runs on the CPU, for another backend (same checks and throws). Builds
+  // the tetrahedron BVH on first need (reference; single-pass with several blocks; multi-pass
+  // with the camera inside the near-body box). Valid until the next set_step.
+  PreparedFrame prepare(const CameraView& camera, const RenderSettings& settings);
 
  private:
   struct State;
