@@ -131,8 +131,15 @@ TEST_CASE("hv-inspect --verify names the first damaged file and section", "[insp
   CHECK(ok.output.find("ok: 2 steps") != std::string::npos);
 
   std::vector<SectionEntry> sections = ChunkFile::open(store + "/step_000001.chunk").sections();
+  // The tool on a few section kinds (each kind, of both chunk types, goes through the same
+  // validator in test_store.cpp's damage test; process start-up makes every kind slow here).
   for (const SectionEntry& e : sections) {
-    const std::string label = section_kind_name(SectionKind(e.kind));
+    const auto kind = SectionKind(e.kind);
+    if (kind != SectionKind::summary && kind != SectionKind::topology &&
+        !(kind == SectionKind::amr_values && e.variable == 1) && kind != SectionKind::kd_stage2) {
+      continue;
+    }
+    const std::string label = section_kind_name(kind);
     INFO(label << "[" << e.variable << "]");
     fresh();
     flip_byte(store + "/step_000001.chunk", e.offset + e.size / 3);
