@@ -75,12 +75,21 @@ HV_HOST_DEVICE inline void single_pass_pixel(const RenderParams& params, int px,
       }
       WalkResult w = walk_tets(params, ray, bw.tet, entry_face, t_entry, s_entry, g_entry, t1,
                                -INFINITY, acc, stats);
+      if (w.left_mesh && w.t_exit < m.t_cell && !is_opaque(acc)) {
+        // Rounding put the back-walked start on the boundary: walk on from the located point,
+        // so that every pass of this loop moves the ray past a located sample.
+        float s_cell;
+        Vec3f g_cell;
+        tet_point_values(step, m.cell, p, s_cell, g_cell);
+        w = walk_tets(params, ray, m.cell, -1, m.t_cell, s_cell, g_cell, t1, -INFINITY, acc, stats);
+      }
       // Overlapping blocks: where the ray leaves one block it may be inside another, which the
       // leaf's one start cell cannot find. With the tetrahedron BVH the exit point is located
       // in the other blocks and the walk goes on there (from the exit point: counted once).
       for (int32_t b = 1;
            b < step.block_count && w.left_mesh && !is_opaque(acc) && !params.tet_bvh.empty(); ++b) {
-        const Vec3f q = ray.origin + ray.dir * (w.t_exit + progress);
+        const Vec3f q =
+            ray.origin + ray.dir * (w.t_exit + max_of(progress, 4e-7f * std::fabs(w.t_exit)));
         const int32_t block = step.tet_block.empty() ? -1 : step.tet_block[w.last_tet];
         const int32_t other = locate_tet_exact(params, q, -1, block);
         if (other < 0) break;
@@ -90,8 +99,9 @@ HV_HOST_DEVICE inline void single_pass_pixel(const RenderParams& params, int px,
         w = walk_tets(params, ray, other, -1, w.t_exit, s_q, g_q, t1, -INFINITY, acc, stats);
       }
       if (is_opaque(acc) || !w.left_mesh) break;
-      probe_from = w.t_exit + progress;
-      kd_resume_at(trav, leaf, tf, w.t_exit);
+      const float resume = max_of(w.t_exit, m.t_cell);
+      probe_from = resume + max_of(progress, 4e-7f * std::fabs(resume));  // a few float ulps
+      kd_resume_at(trav, leaf, tf, resume);
     }
     if (n == params.max_walk_steps) ++stats.bound_hits;
     if (trav.overflowed) ++stats.bound_hits;
