@@ -255,6 +255,21 @@ TEST_CASE("a frame whose step cannot be read fails alone: exit 5 and the stats l
     CHECK(entry.path().filename().string().find(".tmp-") == std::string::npos);
 }
 
+TEST_CASE("after a failed step the renderer is handed the re-read step again", "[render_app]") {
+  // Frame 1's step cannot be read, so the source has dropped step 0's buffers; frame 2 shows
+  // step 0 from a fresh read, and the renderer must not keep pointers into the old one.
+  const fs::path dir = fresh_dir("loop_reacquire");
+  Scene scene = tiny_scene();
+  std::map<int64_t, int> loads;
+  DirectStepSource source = counting_source(loads, {1});
+  RecordingRenderer renderer;
+  FrameLoopOptions options = options_for(dir, {0, 1, 0});
+  const FrameLoopResult result = run_frame_loop(scene, options, source, renderer);
+  CHECK(result.rendered == 2);
+  CHECK(loads[0] == 2);
+  CHECK(renderer.set_steps == std::vector<int64_t>{0, 0});
+}
+
 TEST_CASE("when no frame can be produced the run exits with the failure's code", "[render_app]") {
   const fs::path dir = fresh_dir("loop_all_fail");
   Scene scene = tiny_scene();
@@ -265,4 +280,147 @@ TEST_CASE("when no frame can be produced the run exits with the failure's code",
   CHECK(result.failed == 2);
   CHECK(result.exit_code() == ExitCode::corrupt_store);
   CHECK(renderer.set_steps.empty());
+}
+
+// ---- hv-render end to end on a tiny store (tests/store_fixture.h) ----------------------------
+
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <cstdlib>
+
+#include "io/store_reader.h"
+#include "store_fixture.h"
+
+namespace {
+
+struct ToolRun {
+  int code;
+  std::string output;
+};
+
+ToolRun run_render(const std::string& args) {
+  const char* bin = std::getenv("HV_BIN_DIR");
+  const std::string dir = bin != nullptr ? bin : std::string(HV_TEST_BINARY_DIR) + "/bin";
+  const std::string command = dir + "/hv-render " + args + " 2>&1";
+  std::FILE* pipe = popen(command.c_str(), "r");
+  REQUIRE(pipe != nullptr);
+  std::string output;
+  char buffer[4096];
+  size_t n = 0;
+  while ((n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0) output.append(buffer, n);
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+}
+
+nlohmann::json read_json(const fs::path& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in);
+}
+
+}  // namespace
+
+TEST_CASE("hv-render renders a store's steps to numbered EXR and PNG frames", "[render_app]") {
+  const fs::path dir = fresh_dir("app_e2e");
+  const std::string store = (dir / "run.hvs").string();
+  test::write_fixture_store(store, 3, Codec::zstd);
+  {
+    std::ofstream scene(dir / "shot.toml");
+    scene << "field = \"density\"\n[image]\nsize = [24, 16]\n[lighting]\nenabled = false\n"
+             "[animation]\nframes = 4\nstep_mode = \"clamp\"\n";
+  }
+  const std::string common = store + " --scene " + (dir / "shot.toml").string() + " -o " +
+                             (dir / "frames" / "f.%04d.exr").string() + " --png --progress never";
+  const ToolRun run = run_render(common + " --frames 2,0 --stats " + (dir / "stats.json").string());
+  INFO(run.output);
+  REQUIRE(run.code == 0);
+  // Steps 2, 0, then clamped on 0: frames 0..3 show steps 2, 0, 0, 0.
+  const int64_t expected_steps[4] = {2, 0, 0, 0};
+  for (int frame = 0; frame < 4; ++frame) {
+    const fs::path exr = dir / "frames" / fmt::format("f.{:04d}.exr", frame);
+    REQUIRE(fs::exists(exr));
+    REQUIRE(fs::exists(dir / "frames" / fmt::format("f.{:04d}.png", frame)));
+    const LoadedImage image = read_image(exr.string());
+    CHECK(image.width == 24);
+    CHECK(image.height == 16);
+    CHECK(image.metadata.step == expected_steps[frame]);
+    CHECK(image.metadata.time == 0.25 * double(expected_steps[frame]));
+    size_t nan_values = 0;
+    for (float v : image.pixels) nan_values += std::isnan(v) ? 1 : 0;
+    CHECK(nan_values == 0);
+  }
+  CHECK_FALSE(fs::exists(dir / "frames" / "f.0004.exr"));
+  const nlohmann::json stats = read_json(dir / "stats.json");
+  CHECK(stats["field"] == "density");
+  CHECK(stats["step_mode"] == "clamp");
+  REQUIRE(stats["frames"].size() == 4);
+  CHECK(stats["frames"][0]["step"] == 2);
+  CHECK(stats["frames"][0]["bytes_read"].get<uint64_t>() > 0);
+  CHECK(stats["frames"][2]["bytes_read"] == 0);  // step 0 still held from frame 1
+  CHECK(stats["totals"]["rendered"] == 4);
+
+  // Again without --force: every frame is kept.
+  const ToolRun again =
+      run_render(common + " --frames 2,0 --stats " + (dir / "again.json").string());
+  CHECK(again.code == 0);
+  CHECK(read_json(dir / "again.json")["totals"]["skipped"] == 4);
+}
+
+TEST_CASE("hv-render: a damaged step fails its frames only (exit 5, listed in the stats)",
+          "[render_app]") {
+  const fs::path dir = fresh_dir("app_partial");
+  const std::string store = (dir / "run.hvs").string();
+  test::write_fixture_store(store, 3, Codec::zstd);
+  {
+    // Flip bytes in the middle of step 1's chunk: its checksums no longer match.
+    const std::string chunk = StoreReader::open(store).chunk_path(1);
+    std::fstream f(chunk, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(static_cast<std::streamoff>(fs::file_size(chunk) / 2));
+    const char junk[16] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16};
+    f.write(junk, sizeof junk);
+  }
+  const ToolRun run =
+      run_render(store + " --size 16x12 --frames 0-2 --progress never -o " +
+                 (dir / "f.%02d.png").string() + " --stats " + (dir / "stats.json").string());
+  INFO(run.output);
+  CHECK(run.code == 5);
+  CHECK_THAT(run.output, Catch::Contains("frame 1 (step 1) failed"));
+  CHECK(fs::exists(dir / "f.00.png"));
+  CHECK_FALSE(fs::exists(dir / "f.01.png"));
+  CHECK(fs::exists(dir / "f.02.png"));
+  const nlohmann::json stats = read_json(dir / "stats.json");
+  CHECK(stats["failed"] == nlohmann::json::array({1}));
+  CHECK(stats["frames"][1]["exit_code"] == 4);
+  CHECK(stats["exit_code"] == 5);
+}
+
+TEST_CASE("hv-render usage errors exit 2 and name what is wrong", "[render_app]") {
+  const fs::path dir = fresh_dir("app_usage");
+  const std::string store = (dir / "run.hvs").string();
+  test::write_fixture_store(store, 2, Codec::none);
+  const std::string out = " -o " + (dir / "f.%04d.exr").string() + " --progress never";
+  using Catch::Contains;
+  ToolRun r = run_render(store + out + " --frames 0-5");
+  CHECK(r.code == 2);
+  CHECK_THAT(r.output, Contains("--frames 0-5: step 2 is not in the store (steps 0-1)"));
+  r = run_render(store + out + " --field vorticity");
+  CHECK(r.code == 2);
+  CHECK_THAT(r.output,
+             Contains("field \"vorticity\" is not in the store (it has pressure, density)"));
+  r = run_render(store + " -o " + (dir / "f.exr").string());
+  CHECK(r.code == 2);
+  CHECK_THAT(r.output, Contains("needs a frame-number conversion"));
+  {
+    std::ofstream bad(dir / "bad.toml");
+    bad << "[camera]\nview_angle = 0\n";
+  }
+  r = run_render(store + out + " --scene " + (dir / "bad.toml").string());
+  CHECK(r.code == 2);
+  CHECK_THAT(r.output, Contains("bad.toml:2: camera.view_angle: 0 is out of range (0, 180)"));
+  r = run_render(store + out + " --size 0x4");
+  CHECK(r.code == 2);
+  r = run_render((dir / "missing.hvs").string() + out);
+  CHECK(r.code != 0);
+  CHECK_THAT(r.output, Contains("missing.hvs"));
+  CHECK_FALSE(fs::exists(dir / "f.0000.exr"));
 }

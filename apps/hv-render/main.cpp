@@ -1,14 +1,164 @@
 // hv-render: Volume-render frames from an hv store.
+//   hv-render run.hvs --scene shot.toml -o 'frames/f.%04d.exr' [--png] [--frames 0-263:2]
+//             [--method single|multi|reference] [--size 1024x1024] [--field NAME]
+//             [--stats stats.json] [--force] [--device cpu|cuda]
+// --frames lists the store steps shown, in order; output frame i shows the i-th (wrapping, or
+// clamped with the scene's animation.step_mode) and is numbered i (docs/scene.md).
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
 #include "core/cli.h"
 #include "core/error.h"
+#include "core/parse.h"
+#include "io/store_reader.h"
+#include "render/frame_loop.h"
+#include "render/scene.h"
+
+namespace {
+
+struct RenderOptions {
+  std::string store;
+  std::string scene;
+  std::string output;
+  bool png = false;
+  std::string frames;
+  std::string method;
+  std::string size;
+  std::string field;
+  std::string stats;
+  bool force = false;
+  std::string device = "cpu";
+};
+
+std::string known_variables(const hv::Manifest& manifest) {
+  std::string list;
+  for (const auto& v : manifest.variables) list += (list.empty() ? "" : ", ") + v.name;
+  return list.empty() ? "none" : list;
+}
+
+int render(const RenderOptions& opt, const hv::CommonOptions& common) {
+  hv::Scene scene = opt.scene.empty() ? hv::Scene{} : hv::load_scene(opt.scene);
+  if (!opt.method.empty()) scene.method = hv::parse_method(opt.method, "--method");
+  if (!opt.size.empty()) {
+    const hv::ImageSize size = hv::parse_image_size(opt.size);
+    scene.width = size.width;
+    scene.height = size.height;
+  }
+  if (!opt.field.empty()) scene.field = opt.field;
+  hv::check_frame_pattern(opt.output);
+  if (opt.device == "cuda") {
+#ifdef HV_WITH_CUDA
+    hv::fail(hv::ExitCode::runtime,
+             "--device cuda: the CUDA frame renderer is not wired into hv-render yet; use cpu");
+#else
+    hv::fail(hv::ExitCode::usage, "--device cuda: this build has no CUDA backend");
+#endif
+  }
+
+  const hv::StoreReader reader = hv::StoreReader::open(opt.store);
+  const hv::Manifest& manifest = reader.manifest();
+  if (manifest.variables.empty())
+    hv::fail(hv::ExitCode::invalid_input, "{}: the store holds no variable to render", opt.store);
+  const std::string field = scene.field.empty() ? manifest.variables.front().name : scene.field;
+  if (manifest.variable_index(field) < 0)
+    hv::fail(hv::ExitCode::usage, "{}: field \"{}\" is not in the store (it has {})",
+             !opt.field.empty() ? std::string("--field") : scene.source, field,
+             known_variables(manifest));
+
+  std::vector<int64_t> steps;
+  const int64_t step_count = static_cast<int64_t>(reader.step_count());
+  if (step_count == 0)
+    hv::fail(hv::ExitCode::invalid_input, "{}: the store has no steps", opt.store);
+  if (opt.frames.empty()) {
+    for (int64_t s = 0; s < step_count; ++s) steps.push_back(s);
+  } else {
+    steps = hv::parse_index_list(opt.frames);
+    for (int64_t s : steps)
+      if (s < 0 || s >= step_count)
+        hv::fail(hv::ExitCode::usage, "--frames {}: step {} is not in the store (steps 0-{})",
+                 opt.frames, s, step_count - 1);
+  }
+
+  hv::FrameLoopOptions loop;
+  loop.output_pattern = opt.output;
+  loop.png = opt.png;
+  loop.force = opt.force;
+  loop.schedule = hv::make_schedule(steps, scene.frame_count, scene.step_mode);
+  for (const auto& s : manifest.steps) loop.step_times.push_back(s.time);
+  loop.domain = manifest.domain;
+  loop.field = field;
+  loop.progress = common.progress;
+
+  const std::filesystem::path out_dir = std::filesystem::path(opt.output).parent_path();
+  if (!out_dir.empty()) std::filesystem::create_directories(out_dir);
+
+  // A scene models no more than it needs (DESIGN.md decision 10): one variable, gradients
+  // only for shading, KD stage 2 only for the single-pass method.
+  const hv::StepNeeds needs{field, scene.lighting.enabled, scene.method == hv::Method::single_pass};
+  hv::DirectStepSource source([&](int64_t step, uint64_t& bytes_read) {
+    hv::ReadStats stats;
+    hv::HostStep host = reader.read_step(static_cast<size_t>(step), needs, &stats);
+    bytes_read += stats.bytes_read;
+    return host;
+  });
+  std::unique_ptr<hv::FrameRenderer> renderer = hv::make_cpu_frame_renderer();
+
+  spdlog::info("{}: {} frames of {} ({} steps listed, {}), {}x{}, method {}, field {}", opt.store,
+               loop.schedule.size(), scene.source, steps.size(),
+               hv::step_mode_name(scene.step_mode), scene.width, scene.height,
+               hv::method_option_name(scene.method), field);
+  const hv::FrameLoopResult result = hv::run_frame_loop(scene, loop, source, *renderer);
+  if (!opt.stats.empty()) hv::write_frame_stats(opt.stats, scene, loop, result, opt.store);
+  spdlog::info("{} rendered, {} kept, {} failed in {:.2f} s", result.rendered, result.skipped,
+               result.failed, result.total_s);
+
+  const hv::ExitCode code = result.exit_code();
+  if (code == hv::ExitCode::partial) {
+    std::string list;
+    for (const auto& f : result.frames)
+      if (f.status == hv::FrameStatus::failed)
+        list += (list.empty() ? "" : ", ") + std::to_string(f.frame);
+    spdlog::error("{} of {} frames failed: {}{}", result.failed, result.frames.size(), list,
+                  opt.stats.empty() ? "" : " (listed in " + opt.stats + ")");
+    return static_cast<int>(code);
+  }
+  if (code != hv::ExitCode::ok) {
+    for (const auto& f : result.frames)
+      if (f.status == hv::FrameStatus::failed)
+        hv::fail(code, "no frame could be rendered; frame {} (step {}): {}", f.frame, f.step,
+                 f.error);
+  }
+  return 0;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"Volume-render frames from an hv store", "hv-render"};
   hv::CommonOptions common;
   hv::add_common_options(app, common);
-  return hv::run_app(app, common, argc, argv, [&]() -> int {
-    hv::fail(hv::ExitCode::runtime, "hv-render: this tool's processing is not in this build");
-  });
+  RenderOptions opt;
+  app.add_option("store", opt.store, "The store directory (run.hvs) made by hv-preprocess")
+      ->required();
+  app.add_option("--scene", opt.scene, "Scene file (TOML, docs/scene.md); defaults when omitted");
+  app.add_option("-o,--output", opt.output,
+                 "Frame file pattern with one integer conversion: frames/f.%04d.exr or .png")
+      ->required();
+  app.add_flag("--png", opt.png, "With an .exr pattern, also write an sRGB PNG beside each EXR");
+  app.add_option("--frames", opt.frames,
+                 "Store steps to show, in order (0-263:2, 1,4,9); default all. Output frame i "
+                 "shows the i-th and is numbered i");
+  app.add_option("--method", opt.method, "single, multi or reference (overrides the scene)")
+      ->check(CLI::IsMember({"single", "multi", "reference"}));
+  app.add_option("--size", opt.size, "Image size WxH (overrides the scene), e.g. 1024x1024");
+  app.add_option("--field", opt.field, "Variable to render (overrides the scene)");
+  app.add_option("--stats", opt.stats, "Write per-frame times, steps and bytes read as JSON");
+  app.add_flag("--force", opt.force, "Overwrite existing frames (default: keep them)");
+  app.add_option("--device", opt.device, "cpu, or cuda when built with the CUDA backend")
+      ->check(CLI::IsMember({"cpu", "cuda"}));
+  return hv::run_app(app, common, argc, argv, [&]() -> int { return render(opt, common); });
 }

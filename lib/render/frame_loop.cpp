@@ -197,7 +197,10 @@ FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& optio
   source.set_schedule(fetch_schedule);
 
   Progress progress("frames", options.schedule.size(), parse_progress_mode(options.progress));
-  int64_t renderer_step = -1;
+  // The step the renderer holds, kept alive here: the renderer's acceleration data point into
+  // its buffers. `renderer_ready` is false until set_step succeeded for it.
+  AcquiredStep held;
+  bool renderer_ready = false;
   std::optional<RenderSettings> settings;
   for (int64_t frame = 0; frame < frame_count; ++frame) {
     FrameRecord record;
@@ -226,6 +229,10 @@ FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& optio
       break;
     }
     try {
+      if (held.owner && held.step != record.step) {
+        held = AcquiredStep{};  // let the source free it before the next step is read
+        renderer_ready = false;
+      }
       auto t0 = Clock::now();
       AcquiredStep step = source.acquire(frame, record.step);
       record.bytes_read = step.bytes_read;
@@ -244,10 +251,11 @@ FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& optio
                      scene.transfer_function.range ? "from the scene" : "from the first step");
       }
       t0 = Clock::now();
-      if (renderer_step != record.step) {
-        renderer_step = -1;  // a failed set_step must not leave a stale step behind
+      if (!renderer_ready || step.owner != held.owner) {
+        renderer_ready = false;  // a failed set_step must not leave a stale step behind
+        held = step;
         renderer.set_step(step.view);
-        renderer_step = record.step;
+        renderer_ready = true;
       }
       const CameraView camera = scene.camera_view(frame, options.domain);
       FrameImage image = renderer.render(camera, *settings);
