@@ -89,6 +89,18 @@ FrameLoopOptions options_for(const fs::path& dir, std::vector<int64_t> schedule)
   return options;
 }
 
+// Records the schedule it is given, then reads like DirectStepSource.
+class ScheduleRecorder final : public StepSource {
+ public:
+  explicit ScheduleRecorder(StepSource& inner) : inner_(inner) {}
+  void set_schedule(const std::vector<int64_t>& schedule) override { seen = schedule; }
+  AcquiredStep acquire(int64_t frame, int64_t step) override { return inner_.acquire(frame, step); }
+  std::vector<int64_t> seen;
+
+ private:
+  StepSource& inner_;
+};
+
 DirectStepSource counting_source(std::map<int64_t, int>& loads, std::vector<int64_t> broken = {}) {
   return DirectStepSource([&loads, broken](int64_t step, uint64_t& bytes) {
     for (int64_t b : broken)
@@ -182,10 +194,12 @@ TEST_CASE("existing frames are kept unless forced", "[render_app]") {
   const float before = read_image(first).at(0, 0, 0);
   fs::remove(dir / "f.0001.exr");
   {
-    DirectStepSource source = counting_source(loads);
+    DirectStepSource direct = counting_source(loads);
+    ScheduleRecorder source(direct);
     RecordingRenderer renderer;
     renderer.offset = 0.5f;  // a re-rendered frame would change
     const FrameLoopResult again = run_frame_loop(scene, options, source, renderer);
+    CHECK(source.seen == std::vector<int64_t>{-1, 2});  // kept frames need no step
     CHECK(again.skipped == 1);
     CHECK(again.rendered == 1);  // only the missing one
     CHECK(again.frames[0].status == FrameStatus::skipped);

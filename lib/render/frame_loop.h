@@ -41,7 +41,8 @@ struct AcquiredStep {
 class StepSource {
  public:
   virtual ~StepSource() = default;
-  // Called once before the loop: output frame i shows step schedule[i].
+  // Called once before the loop: output frame i shows step schedule[i], or nothing is needed
+  // for it (its files exist) when schedule[i] is kSkippedFrame (-1, stream/step_priority.h).
   virtual void set_schedule(const std::vector<int64_t>& schedule) { (void)schedule; }
   // The step of output frame `frame` (schedule[frame] == step). Throws hv::Error when the step
   // cannot be read; the loop records that frame as failed and goes on.
