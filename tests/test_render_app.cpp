@@ -431,6 +431,9 @@ TEST_CASE("hv-render usage errors exit 2 and name what is wrong", "[render_app]"
   r = run_render(store + out + " --scene " + (dir / "bad.toml").string());
   CHECK(r.code == 2);
   CHECK_THAT(r.output, Contains("bad.toml:2: camera.view_angle: 0 is out of range (0, 180)"));
+  r = run_render(store);
+  CHECK(r.code == 2);
+  CHECK_THAT(r.output, Contains("-o/--output is required"));
   r = run_render(store + out + " --size 0x4");
   CHECK(r.code == 2);
   r = run_render((dir / "missing.hvs").string() + out);

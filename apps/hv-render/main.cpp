@@ -41,6 +41,10 @@ std::string known_variables(const hv::Manifest& manifest) {
 }
 
 int render(const RenderOptions& opt, const hv::CommonOptions& common) {
+  if (opt.store.empty())
+    hv::fail(hv::ExitCode::usage, "a store directory is required (hv-render run.hvs ...)");
+  if (opt.output.empty())
+    hv::fail(hv::ExitCode::usage, "-o/--output is required (e.g. -o 'frames/f.%04d.exr')");
   hv::Scene scene = opt.scene.empty() ? hv::Scene{} : hv::load_scene(opt.scene);
   if (!opt.method.empty()) scene.method = hv::parse_method(opt.method, "--method");
   if (!opt.size.empty()) {
@@ -142,12 +146,12 @@ int main(int argc, char** argv) {
   hv::CommonOptions common;
   hv::add_common_options(app, common);
   RenderOptions opt;
-  app.add_option("store", opt.store, "The store directory (run.hvs) made by hv-preprocess")
-      ->required();
+  // Store and output are checked in render(), not by CLI11, so that an unknown flag is the
+  // error reported for `hv-render --no-such-flag`.
+  app.add_option("store", opt.store, "The store directory (run.hvs) made by hv-preprocess");
   app.add_option("--scene", opt.scene, "Scene file (TOML, docs/scene.md); defaults when omitted");
   app.add_option("-o,--output", opt.output,
-                 "Frame file pattern with one integer conversion: frames/f.%04d.exr or .png")
-      ->required();
+                 "Frame file pattern with one integer conversion: frames/f.%04d.exr or .png");
   app.add_flag("--png", opt.png, "With an .exr pattern, also write an sRGB PNG beside each EXR");
   app.add_option("--frames", opt.frames,
                  "Store steps to show, in order (0-263:2, 1,4,9); default all. Output frame i "
