@@ -60,6 +60,8 @@ find_library(HV_XXHASH_LIB xxhash REQUIRED)
 add_library(hv_warnings INTERFACE)
 target_compile_options(hv_warnings INTERFACE
   $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra>
+  # GCC 12 reports false -Wrestrict positives inside std::string (GCC bug 105329).
+  $<$<AND:$<COMPILE_LANGUAGE:CXX>,$<CXX_COMPILER_ID:GNU>>:-Wno-restrict>
   $<$<AND:$<COMPILE_LANGUAGE:CXX>,$<BOOL:${HV_WERROR}>>:-Werror>
   $<$<COMPILE_LANGUAGE:CUDA>:-Xcompiler=-Wall,-Wextra --expt-relaxed-constexpr>
   $<$<AND:$<COMPILE_LANGUAGE:CUDA>,$<BOOL:${HV_WERROR}>>:-Werror=all-warnings>)

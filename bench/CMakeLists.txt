@@ -10,6 +10,8 @@ foreach(src ${_bench_srcs})
   add_executable(bench_${name} ${src})
   target_link_libraries(bench_${name} PRIVATE hv_render hv_warnings)
   # Only what a driver uses is linked, so GPU drivers run on machines without VTK/OpenImageIO.
-  target_link_options(bench_${name} PRIVATE -Wl,--as-needed)
+  # fmt first: OpenImageIO's headers emit fmt symbols into lib/io's image_output object, which
+  # would otherwise be pulled in (with all of OpenImageIO) to satisfy fmt references.
+  target_link_options(bench_${name} PRIVATE -Wl,--no-as-needed $<TARGET_FILE:fmt::fmt> -Wl,--as-needed)
   set_target_properties(bench_${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 endforeach()

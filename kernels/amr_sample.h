@@ -16,6 +16,26 @@ namespace hv {
 // Trilinear value at p; positions outside the sample grid clamp to its border.
 HV_HOST_DEVICE inline float amr_sample(const StepView& step, const AmrPatchView& patch,
                                        const Vec3f& p) {
+#if defined(__CUDA_ARCH__)
+  // The GPU's texture storages (kernels/cuda_amr_storage.cu): hardware trilinear filtering at
+  // texel centres, the same clamp to the sample grid as below.
+  if (step.amr_storage != kAmrLinear) {
+    float f[3];
+    for (int axis = 0; axis < 3; ++axis) {
+      const float n = static_cast<float>(patch.dims[axis]);
+      f[axis] =
+          clamp_to((p[axis] - patch.origin[axis]) / patch.spacing[axis], 0.0f, n - 1.0f) + 0.5f;
+    }
+    if (step.amr_storage == kAmrTextureObjects) {
+      return tex3D<float>(static_cast<cudaTextureObject_t>(patch.offset), f[0], f[1], f[2]);
+    }
+    const uint64_t corner = patch.offset;
+    return tex3D<float>(static_cast<cudaTextureObject_t>(step.amr_atlas),
+                        f[0] + static_cast<float>(corner & 0x1fffff),
+                        f[1] + static_cast<float>((corner >> 21) & 0x1fffff),
+                        f[2] + static_cast<float>((corner >> 42) & 0x1fffff));
+  }
+#endif
   int32_t base[3];
   float frac[3];
   for (int axis = 0; axis < 3; ++axis) {

@@ -1,6 +1,7 @@
 // DeviceStep: a HostStep packed into one device allocation (see lib/render/device_step.h).
 #include <cuda_runtime.h>
 
+#include <type_traits>
 #include <utility>
 
 #include "render/cuda_check.h"
@@ -14,14 +15,14 @@ constexpr uint64_t kAlign = 256;
 
 uint64_t aligned(uint64_t bytes) { return (bytes + kAlign - 1) / kAlign * kAlign; }
 
-// Walks the arrays of a HostStep in a fixed order; `visit(host_span_bytes, size, assign)` is
+// Walks the arrays of a StepView in a fixed order; `visit(host_bytes, size, assign)` is
 // called for each so that sizing and copying share one list.
 template <typename Visit>
-void for_each_array(const HostStep& host, StepView& view, Visit&& visit) {
-  auto one = [&](const auto& vec, auto& span) {
-    using T = typename std::decay_t<decltype(vec)>::value_type;
-    visit(static_cast<const void*>(vec.data()), vec.size() * sizeof(T), [&](void* device) {
-      span = Span<const T>(static_cast<const T*>(device), vec.size());
+void for_each_array(const StepView& host, StepView& view, Visit&& visit) {
+  auto one = [&](const auto& host_span, auto& span) {
+    using T = std::remove_const_t<std::remove_reference_t<decltype(*host_span.data())>>;
+    visit(static_cast<const void*>(host_span.data()), host_span.size() * sizeof(T), [&](void* device) {
+      span = Span<const T>(static_cast<const T*>(device), host_span.size());
     });
   };
   one(host.vertices, view.vertices);
@@ -38,17 +39,17 @@ void for_each_array(const HostStep& host, StepView& view, Visit&& visit) {
 
 }  // namespace
 
-uint64_t DeviceStep::bytes_for(const HostStep& host) {
+uint64_t DeviceStep::bytes_for(const StepView& host) {
   uint64_t total = 0;
   StepView scratch;
   for_each_array(host, scratch, [&](const void*, uint64_t size, auto&&) { total += aligned(size); });
   return total;
 }
 
-DeviceStep DeviceStep::upload(const HostStep& host, void* stream) {
+DeviceStep DeviceStep::upload(const StepView& host, void* stream) {
   DeviceStep step;
   step.bytes_ = bytes_for(host);
-  step.view_ = host.view();  // scalars (domain, range, counts); spans are replaced below
+  step.view_ = host;  // scalars (domain, range, counts); spans are replaced below
   if (step.bytes_ == 0) return step;
   HV_CUDA_CHECK(cudaMalloc(&step.base_, step.bytes_));
   auto* base = static_cast<char*>(step.base_);

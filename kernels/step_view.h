@@ -73,6 +73,16 @@ struct AmrPatchView {
 };
 static_assert(std::is_trivially_copyable_v<AmrPatchView>);
 
+// How the AMR samples are stored where the ray code reads them. The CPU reads amr_values
+// (linear); the CUDA backend may instead put each patch in a texture object (its device patch
+// table then holds the object in AmrPatchView::offset) or all patches in one packed 3D texture
+// atlas with gutters (offset then holds the patch's atlas corner, 21 bits per axis, x lowest).
+enum AmrStorage : int32_t {
+  kAmrLinear = 0,
+  kAmrTextureObjects = 1,
+  kAmrPackedAtlas = 2,
+};
+
 struct StepView {
   // Near-body grid: all blocks' tetrahedra in one list, vertices in world coordinates.
   Span<const Vec3f> vertices;
@@ -91,6 +101,8 @@ struct StepView {
   float value_min = 0.0f;  // range of the rendered field over the step (finite values)
   float value_max = 0.0f;
   int32_t block_count = 0;
+  int32_t amr_storage = kAmrLinear;  // device copies only; see AmrStorage
+  uint64_t amr_atlas = 0;            // kAmrPackedAtlas: the atlas texture object
 
   HV_HOST_DEVICE bool has_near_body() const { return !tets.empty(); }
   HV_HOST_DEVICE bool has_amr() const { return !patches.empty(); }

@@ -28,8 +28,10 @@ if(HV_HAVE_CUDA)
   file(GLOB _cuda_test_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cuda/*.cpp
        ${CMAKE_CURRENT_SOURCE_DIR}/cuda/*.cu)
   add_executable(hv_cuda_tests ${_cuda_test_srcs} $<TARGET_OBJECTS:hv_catch_main>)
+  # fmt first: OpenImageIO's headers emit fmt symbols into lib/io's image_output object, which
+  # would otherwise be pulled in (with all of OpenImageIO) to satisfy fmt references.
   target_link_libraries(hv_cuda_tests PRIVATE hv_render Catch2::Catch2 hv_warnings)
-  target_link_options(hv_cuda_tests PRIVATE -Wl,--as-needed)
+  target_link_options(hv_cuda_tests PRIVATE -Wl,--no-as-needed $<TARGET_FILE:fmt::fmt> -Wl,--as-needed)
   target_compile_options(hv_cuda_tests PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:--extended-lambda>)
   set_target_properties(hv_cuda_tests PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
   catch_discover_tests(hv_cuda_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR} TEST_PREFIX "cuda: ")

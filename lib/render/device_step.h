@@ -21,9 +21,14 @@ class DeviceStep {
   DeviceStep& operator=(const DeviceStep&) = delete;
 
   // `stream` is a cudaStream_t (nullptr: the default stream, synchronous for pageable memory).
-  static DeviceStep upload(const HostStep& host, void* stream = nullptr);
+  // The spans of `host` point to host memory; scalars (domain, range, storage) are copied.
+  static DeviceStep upload(const StepView& host, void* stream = nullptr);
+  static DeviceStep upload(const HostStep& host, void* stream = nullptr) {
+    return upload(host.view(), stream);
+  }
   // Bytes upload() would allocate for `host` (to check a cache level's capacity first).
-  static uint64_t bytes_for(const HostStep& host);
+  static uint64_t bytes_for(const StepView& host);
+  static uint64_t bytes_for(const HostStep& host) { return bytes_for(host.view()); }
 
   const StepView& view() const { return view_; }
   uint64_t bytes() const { return bytes_; }

@@ -9,6 +9,9 @@
 #include "render/bvh_build.h"
 #include "render/cpu_backend.h"
 #include "render/preintegration.h"
+#ifdef HV_WITH_CUDA
+#include "render/cuda_backend.h"
+#endif
 
 namespace hv {
 
@@ -36,6 +39,9 @@ struct Renderer::State {
   float finest_spacing = 0.0f;  // smallest AMR sample spacing, 0 without AMR
   float typical_edge = 0.0f;    // median tetrahedron edge length, 0 without tetrahedra
   int32_t max_walk_steps = 1 << 16;
+#ifdef HV_WITH_CUDA
+  std::unique_ptr<CudaBackend> cuda;  // set by use_cuda(); kept across set_step()
+#endif
 };
 
 Renderer::Renderer() : state_(std::make_unique<State>()) {}
@@ -45,7 +51,14 @@ Renderer& Renderer::operator=(Renderer&&) noexcept = default;
 
 void Renderer::set_step(const StepView& step) {
   State& s = *state_;
+#ifdef HV_WITH_CUDA
+  std::unique_ptr<CudaBackend> cuda = std::move(s.cuda);
   s = State{};
+  s.cuda = std::move(cuda);
+  if (s.cuda) s.cuda->set_step(step);
+#else
+  s = State{};
+#endif
   s.step = step;
   s.has_step = true;
   HV_CHECK(step.neighbors.size() == step.tets.size());
@@ -88,7 +101,15 @@ FrameImage Renderer::render(const CameraView& camera, const RenderSettings& sett
   const auto start = std::chrono::steady_clock::now();
   const PreparedFrame frame = prepare(camera, settings);
   FrameImage image;
+#ifdef HV_WITH_CUDA
+  if (state_->cuda) {
+    state_->cuda->render(frame.params, frame.method, image);
+  } else {
+    render_cpu(frame.params, frame.method, image);
+  }
+#else
   render_cpu(frame.params, frame.method, image);
+#endif
   image.stats.ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   return image;
@@ -179,6 +200,49 @@ PreparedFrame Renderer::prepare(const CameraView& camera, const RenderSettings& 
   }
   params.camera_tets = make_span(camera_tets);
   return frame;
+}
+
+}  // namespace hv
+
+namespace hv {
+
+void Renderer::use_cuda(const GpuOptions& options) {
+#ifdef HV_WITH_CUDA
+  State& s = *state_;
+  s.cuda = std::make_unique<CudaBackend>(parse_amr_storage(options.amr_storage),
+                                         parse_multi_pass_launch(options.multi_pass_launch));
+  if (s.has_step) s.cuda->set_step(s.step);
+#else
+  (void)options;
+  fail(ExitCode::usage,
+       "--device cuda: this build of hv has no CUDA backend (nvcc was not found "
+       "when it was built)");
+#endif
+}
+
+bool Renderer::uses_cuda() const {
+#ifdef HV_WITH_CUDA
+  return state_->cuda != nullptr;
+#else
+  return false;
+#endif
+}
+
+Renderer::GpuTimes Renderer::gpu_times() const {
+  GpuTimes t;
+#ifdef HV_WITH_CUDA
+  if (const auto& cuda = state_->cuda) {
+    t.step_upload_ms = cuda->step_stats().upload_ms;
+    t.pack_ms = cuda->step_stats().pack_ms;
+    t.device_bytes = cuda->step_stats().device_bytes;
+    t.amr_bytes = cuda->step_stats().amr_bytes;
+    t.frame_upload_ms = cuda->frame_times().upload_ms;
+    t.kernel_ms = cuda->frame_times().render_ms;
+    t.download_ms = cuda->frame_times().download_ms;
+    t.passes = cuda->frame_times().passes;
+  }
+#endif
+  return t;
 }
 
 }  // namespace hv

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "core/math.h"
@@ -93,6 +94,13 @@ struct PreparedFrame {
   PreparedFrame& operator=(const PreparedFrame&) = delete;
 };
 
+// The GPU backend's choices (lib/render/cuda_backend.h): AMR storage linear | texture | packed,
+// multi-pass launch per-pass | one-kernel.
+struct GpuOptions {
+  std::string amr_storage = "texture";
+  std::string multi_pass_launch = "per-pass";
+};
+
 class Renderer {
  public:
   Renderer();
@@ -110,6 +118,19 @@ class Renderer {
   // the tetrahedron BVH on first need (reference; single-pass with several blocks; multi-pass
   // with the camera inside the near-body box). Valid until the next set_step.
   PreparedFrame prepare(const CameraView& camera, const RenderSettings& settings);
+
+  // Moves the per-pixel work to the GPU for the following set_step/render calls (the same
+  // kernels/ functions). Throws Error(usage) in a build without CUDA, Error(runtime) without a
+  // usable device. The step set before is uploaded again.
+  void use_cuda(const GpuOptions& options = {});
+  bool uses_cuda() const;
+  // GPU timings of the last set_step / render, as JSON-ready numbers (empty on the CPU).
+  struct GpuTimes {
+    double step_upload_ms = 0, pack_ms = 0, frame_upload_ms = 0, kernel_ms = 0, download_ms = 0;
+    uint64_t device_bytes = 0, amr_bytes = 0;
+    int32_t passes = 0;
+  };
+  GpuTimes gpu_times() const;
 
  private:
   struct State;
