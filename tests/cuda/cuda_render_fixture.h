@@ -4,6 +4,7 @@
 // samples with ghosts, both KD-tree stages).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -43,10 +44,12 @@ inline NearBodyBlock hex_block(const std::string& name, Vec3d lo, Vec3d hi, int 
   return block;
 }
 
-inline AmrHierarchy two_level_amr() {
+// `scale` multiplies the resolution of every grid (1: the tests; larger: bench_gpu_render).
+inline AmrHierarchy two_level_amr(int scale = 1) {
   AmrHierarchy amr;
   amr.origin = {0, 0, 0};
-  amr.spacing = {1.0 / 16, 1.0 / 16, 1.0 / 16};
+  const double h0 = 1.0 / (16.0 * scale);
+  amr.spacing = {h0, h0, h0};
   amr.refinement_ratios = {2};
   auto patch = [&](int level, IndexBox box) {
     AmrPatch p;
@@ -61,16 +64,25 @@ inline AmrHierarchy two_level_amr() {
     p.arrays.push_back(values);
     amr.patches.push_back(p);
   };
-  patch(0, {{0, 0, 0}, {15, 15, 15}});
-  patch(1, {{4, 4, 4}, {19, 19, 19}});
-  patch(1, {{20, 8, 8}, {27, 15, 15}});
+  // Level 0 in patches of at most 16^3 cells (as real hierarchies are tiled); two fine patches.
+  const int n0 = 16 * scale, tile = 16;
+  for (int k = 0; k < n0; k += tile)
+    for (int j = 0; j < n0; j += tile)
+      for (int i = 0; i < n0; i += tile)
+        patch(0, {{i, j, k},
+                  {std::min(i + tile, n0) - 1, std::min(j + tile, n0) - 1,
+                   std::min(k + tile, n0) - 1}});
+  const int s = scale;
+  patch(1, {{4 * s, 4 * s, 4 * s}, {20 * s - 1, 20 * s - 1, 20 * s - 1}});
+  patch(1, {{20 * s, 8 * s, 8 * s}, {28 * s - 1, 16 * s - 1, 16 * s - 1}});
   return amr;
 }
 
 // The step as the renderer sees it.
-inline HostStep render_fixture_step() {
-  std::vector<NearBodyBlock> blocks = {hex_block("a", {0.30, 0.30, 0.30}, {0.60, 0.60, 0.60}, 5),
-                                       hex_block("b", {0.45, 0.40, 0.35}, {0.75, 0.70, 0.65}, 4)};
+inline HostStep render_fixture_step(int scale = 1) {
+  std::vector<NearBodyBlock> blocks = {
+      hex_block("a", {0.30, 0.30, 0.30}, {0.60, 0.60, 0.60}, 5 * scale),
+      hex_block("b", {0.45, 0.40, 0.35}, {0.75, 0.70, 0.65}, 4 * scale)};
   HostStep host;
   host.field = "f";
   for (size_t b = 0; b < blocks.size(); ++b) {
@@ -103,7 +115,7 @@ inline HostStep render_fixture_step() {
     }
   }
   host.block_count = static_cast<int32_t>(blocks.size());
-  const AmrHierarchy amr = two_level_amr();
+  const AmrHierarchy amr = two_level_amr(scale);
   host.patches = layout_patches(amr, Association::cell);
   host.amr_values = gather_patch_samples(amr, host.patches, "f");
   Box3f near_box;
