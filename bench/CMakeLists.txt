@@ -8,7 +8,12 @@ endif()
 foreach(src ${_bench_srcs})
   get_filename_component(name ${src} NAME_WE)
   add_executable(bench_${name} ${src})
-  target_link_libraries(bench_${name} PRIVATE hv_render hv_warnings)
+  if(src MATCHES "\\.cu$")
+    # CUDA drivers measure the device itself: no hv library beyond the kernels' headers.
+    target_link_libraries(bench_${name} PRIVATE hv_kernels fmt::fmt CUDA::cudart_static hv_warnings)
+  else()
+    target_link_libraries(bench_${name} PRIVATE hv_render hv_warnings)
+  endif()
   # Only what a driver uses is linked, so GPU drivers run on machines without VTK/OpenImageIO.
   # fmt first: OpenImageIO's headers emit fmt symbols into lib/io's image_output object, which
   # would otherwise be pulled in (with all of OpenImageIO) to satisfy fmt references.
