@@ -72,6 +72,9 @@ class FrameRenderer {
 
 // The CPU backend (lib/render/renderer.h).
 std::unique_ptr<FrameRenderer> make_cpu_frame_renderer();
+// The CUDA backend (lib/render/frame_loop_gpu.cpp); throws Error(usage) without CUDA in the
+// build and Error(runtime) without a GPU.
+std::unique_ptr<FrameRenderer> make_cuda_frame_renderer(const GpuOptions& options = {});
 
 // "frames/f.%04d.exr" with one printf integer conversion (%d, %4d, %04d; %% is a literal %).
 // Throws hv::Error(usage) naming the pattern when it has none or more than one.
