@@ -44,3 +44,14 @@ TEST_CASE("every tool answers --help, --version and usage errors", "[apps]") {
     CHECK(bad.output.find("--no-such-flag") != std::string::npos);
   }
 }
+
+TEST_CASE("hv-render --device cuda without a GPU is a clear runtime error", "[apps][cuda]") {
+  // On a GPU machine this case has nothing to check: the [cuda] runner covers the backend.
+  if (std::system("nvidia-smi -L > /dev/null 2>&1") == 0) return;
+  const Run run =
+      run_tool("hv-render", "no-such-store.hvs -o /tmp/hv_no_frames/f.%04d.png --device cuda");
+  CHECK(run.code != 0);
+  CHECK((run.output.find("no usable CUDA device") != std::string::npos ||
+         run.output.find("no CUDA backend") != std::string::npos));
+  CHECK(run.output.find("no-such-store.hvs") == std::string::npos);  // failed before reading
+}

@@ -32,6 +32,7 @@ struct RenderOptions {
   std::string stats;
   bool force = false;
   std::string device = "cpu";
+  hv::GpuOptions gpu;
 };
 
 std::string known_variables(const hv::Manifest& manifest) {
@@ -54,14 +55,9 @@ int render(const RenderOptions& opt, const hv::CommonOptions& common) {
   }
   if (!opt.field.empty()) scene.field = opt.field;
   hv::check_frame_pattern(opt.output);
-  if (opt.device == "cuda") {
-#ifdef HV_WITH_CUDA
-    hv::fail(hv::ExitCode::runtime,
-             "--device cuda: the CUDA frame renderer is not wired into hv-render yet; use cpu");
-#else
-    hv::fail(hv::ExitCode::usage, "--device cuda: this build has no CUDA backend");
-#endif
-  }
+  // The backend first, so that a machine without a GPU says so before any work is done.
+  std::unique_ptr<hv::FrameRenderer> renderer =
+      opt.device == "cuda" ? hv::make_cuda_frame_renderer(opt.gpu) : hv::make_cpu_frame_renderer();
 
   const hv::StoreReader reader = hv::StoreReader::open(opt.store);
   const hv::Manifest& manifest = reader.manifest();
@@ -109,7 +105,6 @@ int render(const RenderOptions& opt, const hv::CommonOptions& common) {
     bytes_read += stats.bytes_read;
     return host;
   });
-  std::unique_ptr<hv::FrameRenderer> renderer = hv::make_cpu_frame_renderer();
 
   spdlog::info("{}: {} frames of {} ({} steps listed, {}), {}x{}, method {}, field {}", opt.store,
                loop.schedule.size(), scene.source, steps.size(),
@@ -164,5 +159,12 @@ int main(int argc, char** argv) {
   app.add_flag("--force", opt.force, "Overwrite existing frames (default: keep them)");
   app.add_option("--device", opt.device, "cpu, or cuda when built with the CUDA backend")
       ->check(CLI::IsMember({"cpu", "cuda"}));
+  app.add_option("--amr-storage", opt.gpu.amr_storage,
+                 "GPU storage of the AMR samples: texture (one per patch), packed (one atlas), "
+                 "linear (as on the CPU)")
+      ->check(CLI::IsMember({"texture", "packed", "linear"}));
+  app.add_option("--multi-pass-launch", opt.gpu.multi_pass_launch,
+                 "GPU multi-pass: per-pass (one launch per peel) or one-kernel")
+      ->check(CLI::IsMember({"per-pass", "one-kernel"}));
   return hv::run_app(app, common, argc, argv, [&]() -> int { return render(opt, common); });
 }
