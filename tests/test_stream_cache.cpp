@@ -229,6 +229,22 @@ TEST_CASE("the device level serves device views and reports each load once", "[s
   CHECK(cache.acquire_frame(3).view().vertex_values[0] == 2.0f);
 }
 
+TEST_CASE("with a device the host level gives up copies already in L1 first", "[stream][cache]") {
+  FakeLoader fake;
+  FakeDeviceLevel device(1ull << 30);
+  StepCache cache(fake.loader(), StepPriority::for_schedule(iota_steps(8), 8),
+                  {.host_capacity = 2 * kStepBytes, .device_capacity = 4 * kStepBytes}, &device);
+  cache.wait_idle();
+  // L1 holds the first four; L2, instead of keeping their copies, holds the two after them.
+  CHECK(cache.device_resident() == std::vector<int64_t>{0, 1, 2, 3});
+  CHECK(cache.host_resident() == std::vector<int64_t>{4, 5});
+  for (int64_t frame = 0; frame < 8; ++frame) {
+    StepLease lease = cache.acquire_frame(frame);
+    CHECK(lease.view().vertex_values[0] == static_cast<float>(frame));
+  }
+  CHECK(fake.calls == 8);  // nothing read twice
+}
+
 TEST_CASE("a step not yet read is waited for and reported from disk", "[stream][cache]") {
   std::promise<void> gate;
   std::shared_future<void> opened = gate.get_future().share();

@@ -351,6 +351,7 @@ bool StepCache::make_room(Level level, int64_t step, uint64_t bytes) {
   if (used + bytes <= capacity) return true;
   const uint64_t step_urgency = urgency(step);
   struct Candidate {
+    bool duplicate;  // a host copy of a step also in L1: worth the least
     uint64_t urgency;
     int64_t step;
   };
@@ -365,13 +366,18 @@ bool StepCache::make_room(Level level, int64_t step, uint64_t bytes) {
         host ? (entry.uploading || (device_ == nullptr && entry.leases > 0)) : entry.leases > 0;
     if (pinned) continue;
     const uint64_t candidate_urgency = urgency(static_cast<int64_t>(i));
-    if (candidate_urgency <= step_urgency) continue;
-    candidates.push_back({candidate_urgency, static_cast<int64_t>(i)});
+    // With a device, the L2 copy of a step already in L1 only saves a re-read should L1 drop
+    // it; L2 holds more of what is coming when it gives such copies up first.
+    const bool duplicate = host && entry.device != nullptr;
+    if (!duplicate && candidate_urgency <= step_urgency) continue;
+    candidates.push_back({duplicate, candidate_urgency, static_cast<int64_t>(i)});
     evictable += entry.bytes;
   }
   if (used + bytes > capacity + evictable) return false;
-  std::sort(candidates.begin(), candidates.end(),
-            [](const Candidate& a, const Candidate& b) { return a.urgency > b.urgency; });
+  std::sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) {
+    if (a.duplicate != b.duplicate) return a.duplicate;
+    return a.urgency > b.urgency;
+  });
   for (const Candidate& candidate : candidates) {
     if (used + bytes <= capacity) break;
     Entry& entry = entries_[static_cast<size_t>(candidate.step)];

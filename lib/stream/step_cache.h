@@ -4,8 +4,8 @@
 // up by StepPriority: it reads the most urgent missing step through the loader, packs it into
 // one L2 buffer, and (with a device) uploads it through the DeviceLevel; it evicts the resident
 // step needed furthest in the future, never one in use, and only to make room for a step that
-// is needed sooner. acquire() waits for its own step only (a condition per step state), never
-// for the queue.
+// is needed sooner (with a device, an L2 copy of a step already in L1 goes first). acquire() waits
+// for its own step only (a condition per step state), never for the queue.
 //
 // Capacities are strict: bytes resident plus bytes reserved for a step being packed or
 // uploaded never exceed a level's capacity. A step whose packed size exceeds a level fails with
