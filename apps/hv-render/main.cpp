@@ -2,6 +2,7 @@
 //   hv-render run.hvs --scene shot.toml -o 'frames/f.%04d.exr' [--png] [--frames 0-263:2]
 //             [--method single|multi|reference] [--size 1024x1024] [--field NAME]
 //             [--stats stats.json] [--force] [--device cpu|cuda]
+//             [--host-cache 8GiB] [--gpu-cache 8GiB]
 // --frames lists the store steps shown, in order; output frame i shows the i-th (wrapping, or
 // clamped with the scene's animation.step_mode) and is numbered i (docs/scene.md).
 #include <filesystem>
@@ -15,8 +16,10 @@
 #include "core/error.h"
 #include "core/parse.h"
 #include "io/store_reader.h"
+#include "render/cached_step_source.h"
 #include "render/frame_loop.h"
 #include "render/scene.h"
+#include "stream/store_loader.h"
 
 namespace {
 
@@ -33,7 +36,16 @@ struct RenderOptions {
   bool force = false;
   std::string device = "cpu";
   hv::GpuOptions gpu;
+  std::string host_cache;
+  std::string gpu_cache;
 };
+
+uint64_t cache_capacity(const std::string& text, const char* flag) {
+  if (text.empty()) return 0;  // from the free memory
+  const uint64_t bytes = hv::parse_byte_size(text);
+  if (bytes == 0) hv::fail(hv::ExitCode::usage, "{} {}: a cache needs room for a step", flag, text);
+  return bytes;
+}
 
 std::string known_variables(const hv::Manifest& manifest) {
   std::string list;
@@ -99,12 +111,14 @@ int render(const RenderOptions& opt, const hv::CommonOptions& common) {
   // A scene models no more than it needs (DESIGN.md decision 10): one variable, gradients
   // only for shading, KD stage 2 only for the single-pass method.
   const hv::StepNeeds needs{field, scene.lighting.enabled, scene.method == hv::Method::single_pass};
-  hv::DirectStepSource source([&](int64_t step, uint64_t& bytes_read) {
-    hv::ReadStats stats;
-    hv::HostStep host = reader.read_step(static_cast<size_t>(step), needs, &stats);
-    bytes_read += stats.bytes_read;
-    return host;
-  });
+  // Steps come through the cache hierarchy (lib/stream): its thread reads the next frames'
+  // steps while this one renders. The GPU level joins once the CUDA frame renderer does.
+  hv::CacheSettings cache;
+  cache.host_capacity = cache_capacity(opt.host_cache, "--host-cache");
+  cache.device_capacity = cache_capacity(opt.gpu_cache, "--gpu-cache");
+  if (cache.device_capacity != 0 && opt.device != "cuda")
+    spdlog::warn("--gpu-cache has no effect with --device {}", opt.device);
+  hv::CachedStepSource source(hv::make_store_loader(reader, needs), step_count, cache);
 
   spdlog::info("{}: {} frames of {} ({} steps listed, {}), {}x{}, method {}, field {}", opt.store,
                loop.schedule.size(), scene.source, steps.size(),
@@ -114,6 +128,20 @@ int render(const RenderOptions& opt, const hv::CommonOptions& common) {
   if (!opt.stats.empty()) hv::write_frame_stats(opt.stats, scene, loop, result, opt.store);
   spdlog::info("{} rendered, {} kept, {} failed in {:.2f} s", result.rendered, result.skipped,
                result.failed, result.total_s);
+  if (const hv::StepCache* steps_cache = source.cache()) {
+    const hv::CacheCounters counters = steps_cache->counters();
+    spdlog::info("cache: host {} (peak {}), {} reads, {} evictions",
+                 hv::format_bytes(steps_cache->host_capacity()),
+                 hv::format_bytes(counters.peak_host_bytes), counters.loads,
+                 counters.host_evictions);
+  }
+  if (result.interrupted_by != 0 && result.failed == 0) {
+    spdlog::warn(
+        "interrupted by signal {}: {} frames written; run again to finish (frames "
+        "already written are kept)",
+        result.interrupted_by, result.rendered);
+    return static_cast<int>(hv::ExitCode::partial);
+  }
 
   const hv::ExitCode code = result.exit_code();
   if (code == hv::ExitCode::partial) {
@@ -166,5 +194,9 @@ int main(int argc, char** argv) {
   app.add_option("--multi-pass-launch", opt.gpu.multi_pass_launch,
                  "GPU multi-pass: per-pass (one launch per peel) or one-kernel")
       ->check(CLI::IsMember({"per-pass", "one-kernel"}));
+  app.add_option("--host-cache", opt.host_cache,
+                 "Host memory for cached steps (8GiB, 512MiB); default half the free memory");
+  app.add_option("--gpu-cache", opt.gpu_cache,
+                 "GPU memory for cached steps (--device cuda); default 70% of the free memory");
   return hv::run_app(app, common, argc, argv, [&]() -> int { return render(opt, common); });
 }
