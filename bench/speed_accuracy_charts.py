@@ -1,0 +1,310 @@
+"""Charts and tables of bench/speed_accuracy (system python: /usr/bin/python3, matplotlib Agg).
+
+From the results document the driver writes (<docs>/<case>.json):
+  <case>_pareto.png      error against time for every configuration, the Pareto front marked
+  <case>_kdtree.png      the paper's Figure 5: load and render time against KD-tree size
+  <case>_image_size.png  time against image size
+  <case>_dataset_size.png time against dataset size
+  <case>.md              the tables behind them and the default chosen from the front
+"""
+
+import math
+import os
+import platform
+import subprocess
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+MIN_PSNR_DB = 40.0  # the accuracy a default must reach (issue 9)
+ERROR_SWEEPS = ("default", "amr_sampling", "preintegration", "kd_leaf", "amr_storage")
+METHOD_COLOURS = {"single": "tab:blue", "multi": "tab:orange", "reference": "tab:gray"}
+SWEEP_MARKERS = {"default": "*", "amr_sampling": "o", "preintegration": "s", "kd_leaf": "^",
+                 "amr_storage": "D"}
+
+
+def machine_description():
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    text = f"{cpu}, {os.cpu_count()} cores"
+    try:
+        gpu = subprocess.run(["nvidia-smi", "--query-gpu=name", "--format=csv,noheader"],
+                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+                             timeout=20).stdout.strip()
+        if gpu:
+            text += ", GPU " + gpu.splitlines()[0]
+    except (OSError, subprocess.SubprocessError):
+        pass
+    try:
+        text += f", load average {os.getloadavg()[0]:.1f} at the end"
+    except OSError:
+        pass
+    return text
+
+
+def describe(config):
+    s = config["settings"]
+    parts = [config["method"]]
+    parts.append(f"AMR {s['fine']:g}/{s['coarse']:g}")
+    parts.append(f"preint {s['table']}" if s["preintegration"] else "point samples")
+    if config["method"] == "single":
+        parts.append(f"leaf {s['leaf']}")
+    if config.get("amr_storage"):
+        parts.append(config["amr_storage"])
+    return ", ".join(parts)
+
+
+def configurations(doc):
+    """Error points grouped over views: mean time per frame, RMSE from the mean squared error."""
+    groups = {}
+    for r in doc["results"]:
+        if r["sweep"] not in ERROR_SWEEPS or "rmse" not in r:
+            continue
+        s = r["settings"]
+        key = (r["method"], s["fine"], s["coarse"], s["preintegration"], s["table"],
+               s["leaf"] if r["method"] == "single" else 0, r.get("amr_storage"))
+        groups.setdefault(key, []).append(r)
+    configs = []
+    for rows in groups.values():
+        mse = sum(r["rmse"] ** 2 for r in rows) / len(rows)
+        rmse = math.sqrt(mse)
+        configs.append({
+            "method": rows[0]["method"],
+            "settings": rows[0]["settings"],
+            "amr_storage": rows[0].get("amr_storage"),
+            "sweeps": sorted({r["sweep"] for r in rows}),
+            "views": len(rows),
+            "ms": sum(r["render_ms"] for r in rows) / len(rows),
+            "rmse": rmse,
+            "psnr_db": 100.0 if rmse == 0 else min(100.0, 20 * math.log10(1 / rmse)),
+            "visible_share": sum(r["visible_share"] for r in rows) / len(rows),
+            "under_count_share": sum(r.get("under_count_share", 0.0) for r in rows) / len(rows),
+            "bound_hits": sum(r["bound_hits"] for r in rows),
+            "nan_pixels": sum(r["nan_pixels"] for r in rows),
+        })
+    # The Pareto front: no other configuration is both faster and more accurate.
+    for c in configs:
+        c["front"] = not any(o is not c and o["ms"] <= c["ms"] and o["psnr_db"] >= c["psnr_db"]
+                             and (o["ms"] < c["ms"] or o["psnr_db"] > c["psnr_db"])
+                             for o in configs)
+    configs.sort(key=lambda c: c["ms"])
+    return configs
+
+
+def is_default(config, defaults):
+    s = config["settings"]
+    return (s["fine"] == defaults["fine"] and s["coarse"] == defaults["coarse"]
+            and s["preintegration"] == defaults["preintegration"]
+            and s["table"] == defaults["table"] and s["leaf"] == defaults["leaf"]
+            and not config.get("amr_storage"))
+
+
+def choose_default(configs):
+    """The fastest configuration on the front that reaches MIN_PSNR_DB; else the most accurate."""
+    good = [c for c in configs if c["front"] and c["psnr_db"] >= MIN_PSNR_DB]
+    if good:
+        return min(good, key=lambda c: c["ms"])
+    return max(configs, key=lambda c: c["psnr_db"]) if configs else None
+
+
+def pareto_chart(doc, configs, chosen, path):
+    fig, ax = plt.subplots(figsize=(7.5, 4.8), dpi=100)
+    for c in configs:
+        marker = SWEEP_MARKERS.get(c["sweeps"][0], "o")
+        ax.scatter(c["ms"], c["psnr_db"], color=METHOD_COLOURS[c["method"]], marker=marker,
+                   s=90 if marker == "*" else 36, edgecolors="black" if c["front"] else "none",
+                   linewidths=0.8, zorder=3)
+    front = sorted((c for c in configs if c["front"]), key=lambda c: c["ms"])
+    ax.step([c["ms"] for c in front], [c["psnr_db"] for c in front], where="post",
+            color="black", linewidth=1, zorder=2, label="Pareto front")
+    ax.axhline(MIN_PSNR_DB, color="tab:red", linestyle=":", linewidth=1, label=f"{MIN_PSNR_DB:g} dB")
+    if chosen:
+        ax.annotate("chosen default", (chosen["ms"], chosen["psnr_db"]), textcoords="offset points",
+                    xytext=(10, -18), arrowprops={"arrowstyle": "->"}, fontsize=8)
+    for method, colour in METHOD_COLOURS.items():
+        if method != "reference":
+            ax.scatter([], [], color=colour, label=f"{method}-pass")
+    for sweep, marker in SWEEP_MARKERS.items():
+        if any(sweep in c["sweeps"] for c in configs):
+            ax.scatter([], [], color="white", edgecolors="gray", marker=marker, label=sweep)
+    ax.set_xscale("log")
+    ax.set_xlabel("render time per frame (ms, median of frames, mean over views)")
+    ax.set_ylabel("PSNR vs reference (dB, linear RGBA)")
+    ax.set_title(f"Speed against accuracy: {doc['case']} case, {doc['device']}", fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right", ncol=2)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def kd_rows(doc):
+    """Single-pass, view 0 and the others averaged, per KD leaf threshold: nodes, load, render."""
+    rows = {}
+    for r in doc["results"]:
+        if r["method"] != "single" or r["sweep"] not in ("default", "kd_leaf"):
+            continue
+        rows.setdefault(r["settings"]["leaf"], []).append(r)
+    out = []
+    for leaf, rs in sorted(rows.items()):
+        out.append({"leaf": leaf, "kd_nodes": rs[0].get("kd_nodes", 0),
+                    "kd_bytes": rs[0].get("kd_bytes", 0),
+                    "load_ms": sorted(r["load_ms"] for r in rs)[len(rs) // 2],
+                    "render_ms": sum(r["render_ms"] for r in rs) / len(rs),
+                    "psnr_db": sum(r.get("psnr_db", 0) for r in rs) / len(rs)})
+    return out
+
+
+def kd_chart(doc, rows, path):
+    fig, ax = plt.subplots(figsize=(6.5, 4.2), dpi=100)
+    nodes = [r["kd_nodes"] for r in rows]
+    ax.plot(nodes, [r["render_ms"] for r in rows], "o-", color="tab:blue", label="render")
+    ax.set_xscale("log")
+    ax.set_xlabel("KD-tree size (nodes, stages 1 + 2)")
+    ax.set_ylabel("single-pass render time per frame (ms)", color="tab:blue")
+    for r in rows:
+        ax.annotate(f"leaf {r['leaf']}", (r["kd_nodes"], r["render_ms"]), fontsize=7,
+                    textcoords="offset points", xytext=(3, 5))
+    ax2 = ax.twinx()
+    ax2.plot(nodes, [r["load_ms"] for r in rows], "s--", color="tab:green", label="load")
+    ax2.set_ylabel("step load time (ms)", color="tab:green")
+    ax.set_title(f"Figure 5 rebuilt: {doc['case']} case, {doc['device']}", fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def scaling_rows(doc, sweep_names, x_of):
+    rows = {}
+    for r in doc["results"]:
+        if r["view"] != 0 or r["sweep"] not in sweep_names:
+            continue
+        s = r["settings"]
+        if s["fine"] != doc["defaults"]["fine"] or s["table"] != doc["defaults"]["table"] or \
+                s["leaf"] != doc["defaults"]["leaf"] or not s["preintegration"] or \
+                s["coarse"] != doc["defaults"]["coarse"] or r.get("amr_storage"):
+            continue
+        rows[(r["method"], x_of(r))] = r
+    return rows
+
+
+def scaling_chart(doc, rows, xlabel, title, path, xlog=True):
+    fig, ax = plt.subplots(figsize=(6.0, 4.0), dpi=100)
+    for method, colour in METHOD_COLOURS.items():
+        pts = sorted((x, r["render_ms"]) for (m, x), r in rows.items() if m == method)
+        if pts:
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", color=colour,
+                    label=f"{method}" + ("" if method == "reference" else "-pass"))
+    if xlog:
+        ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("render time per frame (ms)")
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def write_all(doc, docs):
+    case = doc["case"]
+    configs = configurations(doc)
+    chosen = choose_default(configs)
+    pareto_chart(doc, configs, chosen, docs / f"{case}_pareto.png")
+    kd = kd_rows(doc)
+    if kd:
+        kd_chart(doc, kd, docs / f"{case}_kdtree.png")
+    image_rows = scaling_rows(doc, ("default", "image_size", "reference"),
+                              lambda r: r["size"] * r["size"])
+    scaling_chart(doc, image_rows, "image size (pixels)",
+                  f"Time against image size: {case} case, view 0, {doc['device']}",
+                  docs / f"{case}_image_size.png")
+    tets = {name: d["tets"] for name, d in doc["datasets"].items()}
+    data_rows = {k: v for k, v in scaling_rows(
+        doc, ("default", "dataset_size", "reference"), lambda r: tets[r["case"]]).items()
+        if v["size"] == doc["results"][0]["size"]}
+    scaling_chart(doc, data_rows, "dataset size (near-body tetrahedra)",
+                  f"Time against dataset size at {doc['results'][0]['size']}^2, {doc['device']}",
+                  docs / f"{case}_dataset_size.png")
+    doc["chosen"] = chosen
+    (docs / f"{case}.md").write_text(tables(doc, configs, chosen, kd, image_rows, data_rows))
+
+
+def pct(x):
+    return f"{100 * x:.2f} %"
+
+
+def tables(doc, configs, chosen, kd, image_rows, data_rows):
+    d = doc["datasets"][doc["case"]]
+    lines = [
+        f"# Speed against accuracy: the {doc['case']} case ({doc['device']})",
+        "",
+        f"Made by `{doc['command']}` on {doc['date']} ({doc['machine']}); "
+        f"{doc['wall_s']:.0f} s in all. Field `{doc['field']}`; dataset: {d['cells']} near-body "
+        f"cells ({d['tets']} tetrahedra), {d['amr_patches']} AMR patches on {d['amr_levels']} "
+        f"levels, {d['bytes'] / 1e6:.1f} MB stored (base + step). Errors are against the "
+        "reference method at the same view and size; times are medians of the frames of one "
+        "point, averaged over the views. `visible` is the share of pixels whose sRGB colour over "
+        "black or alpha differs by more than 1/255; `under` the share of covered pixels more "
+        "than 0.02 more transparent than the reference (missed cells).",
+        "",
+        "## Configurations (the Pareto chart)",
+        "",
+        "| configuration | ms/frame | RMSE | PSNR dB | visible | under | front |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for c in configs:
+        mark = "**yes**" if c["front"] else ""
+        name = describe(c) + (" (default)" if is_default(c, doc["defaults"]) else "")
+        lines.append(f"| {name} | {c['ms']:.1f} | {c['rmse']:.2e} | {c['psnr_db']:.1f} | "
+                     f"{pct(c['visible_share'])} | {pct(c['under_count_share'])} | {mark} |")
+    lines += ["", "## The default from the front", ""]
+    if chosen:
+        lines.append(f"Fastest configuration on the front with PSNR >= {MIN_PSNR_DB:g} dB: "
+                     f"**{describe(chosen)}**, {chosen['ms']:.1f} ms/frame, "
+                     f"PSNR {chosen['psnr_db']:.1f} dB, {pct(chosen['visible_share'])} of pixels "
+                     "visibly different.")
+    for c in configs:
+        if is_default(c, doc["defaults"]):
+            lines.append(f"- current default, {c['method']}-pass: {c['ms']:.1f} ms/frame, "
+                         f"PSNR {c['psnr_db']:.1f} dB, visible {pct(c['visible_share'])}, "
+                         f"under-counted {pct(c['under_count_share'])}.")
+    lines += ["", "## KD-tree size (Figure 5, single-pass)", "",
+              "| leaf cells | KD nodes | KD bytes | load ms | render ms/frame | PSNR dB |",
+              "|---|---|---|---|---|---|"]
+    for r in kd:
+        lines.append(f"| {r['leaf']} | {r['kd_nodes']} | {r['kd_bytes']} | {r['load_ms']:.1f} | "
+                     f"{r['render_ms']:.1f} | {r['psnr_db']:.1f} |")
+    lines += ["", "## Image size (view 0)", "", "| method | pixels | ms/frame | ns/pixel |",
+              "|---|---|---|---|"]
+    for (m, px), r in sorted(image_rows.items()):
+        lines.append(f"| {m} | {px} | {r['render_ms']:.1f} | {1e6 * r['render_ms'] / px:.0f} |")
+    lines += ["", "## Dataset size (view 0)", "", "| method | case | tetrahedra | ms/frame |",
+              "|---|---|---|---|"]
+    for (m, t), r in sorted(data_rows.items()):
+        lines.append(f"| {m} | {r['case']} | {t} | {r['render_ms']:.1f} |")
+    u = doc.get("reentry_u")
+    lines += ["", "## Single-pass cell location behind a re-entrant boundary", ""]
+    if u:
+        lines.append(f"The re-entrant U of the test suite: single-pass leaves {u['under']} of "
+                     f"{u['covered']} covered pixels ({pct(u['under'] / max(1, u['covered']))}) "
+                     f"under-counted, PSNR {u['psnr_db']:.1f} dB against the exact multi-pass.")
+    for c in configs:
+        if is_default(c, doc["defaults"]) and c["method"] == "single":
+            lines.append(f"On this case at the default settings single-pass under-counts "
+                         f"{pct(c['under_count_share'])} of the covered pixels.")
+    bad = sum(c["bound_hits"] for c in configs), sum(c["nan_pixels"] for c in configs)
+    lines += ["", f"Walk-bound hits over all points: {bad[0]}; NaN pixels: {bad[1]}.", ""]
+    return "\n".join(lines)
