@@ -12,7 +12,7 @@ foreach(src ${_bench_srcs})
     # CUDA drivers measure the device itself: no hv library beyond the kernels' headers.
     target_link_libraries(bench_${name} PRIVATE hv_kernels fmt::fmt CUDA::cudart_static hv_warnings)
   else()
-    target_link_libraries(bench_${name} PRIVATE hv_render hv_warnings)
+    target_link_libraries(bench_${name} PRIVATE hv_render hv_synth hv_warnings)
   endif()
   # Only what a driver uses is linked, so GPU drivers run on machines without VTK/OpenImageIO.
   # fmt first: OpenImageIO's headers emit fmt symbols into lib/io's image_output object, which

@@ -65,20 +65,21 @@ TurbineCase turbine_case(SynthSize size) {
       c.amr.max_patch_side = 16;
       break;
     case SynthSize::small:
-      c.mesh.blade = {41, 36, 6, 3, 0.2};
-      c.mesh.hub = {33, 40, 6, 3, 0.3};
+      c.mesh.blade = {45, 40, 6, 3, 0.2};
+      c.mesh.hub = {37, 44, 6, 3, 0.3};
       c.amr.levels = 6;
       c.amr.threshold = 0.22;
       c.amr.max_patch_side = 24;
       break;
     case SynthSize::large:
       c.mesh.blade = {201, 200, 10, 3, 0.18};
-      c.mesh.hub = {161, 240, 10, 3, 0.2};
+      c.mesh.hub = {161, 240, 10, 4, 0.2};
       c.amr.levels = 6;
       c.amr.spacing = {0.125, 0.125, 0.125};
       c.amr.level0_cells = {24, 24, 32};
-      c.amr.threshold = 0.2;
-      c.amr.max_patch_side = 48;
+      c.amr.threshold = 0.017;
+      c.amr.efficiency = 0.25;
+      c.amr.max_patch_side = 64;
       break;
   }
   return c;
