@@ -59,15 +59,20 @@ int main(int argc, char** argv) {
     HV_CUDA_CHECK(cudaMalloc(&a, bytes));
     HV_CUDA_CHECK(cudaMalloc(&b, bytes));
     HV_CUDA_CHECK(cudaMemset(a, 3, bytes));
-    const float h2d_pinned = time_ms([&] { HV_CUDA_CHECK(cudaMemcpyAsync(a, pinned, bytes, cudaMemcpyHostToDevice)); }, 10);
-    const float d2h_pinned = time_ms([&] { HV_CUDA_CHECK(cudaMemcpyAsync(pinned, a, bytes, cudaMemcpyDeviceToHost)); }, 10);
-    const float h2d_pageable = time_ms([&] { HV_CUDA_CHECK(cudaMemcpy(a, pageable.data(), bytes, cudaMemcpyHostToDevice)); }, 5);
-    const float d2d = time_ms([&] { HV_CUDA_CHECK(cudaMemcpyAsync(b, a, bytes, cudaMemcpyDeviceToDevice)); }, 20);
+    const float h2d_pinned = time_ms(
+        [&] { HV_CUDA_CHECK(cudaMemcpyAsync(a, pinned, bytes, cudaMemcpyHostToDevice)); }, 10);
+    const float d2h_pinned = time_ms(
+        [&] { HV_CUDA_CHECK(cudaMemcpyAsync(pinned, a, bytes, cudaMemcpyDeviceToHost)); }, 10);
+    const float h2d_pageable = time_ms(
+        [&] { HV_CUDA_CHECK(cudaMemcpy(a, pageable.data(), bytes, cudaMemcpyHostToDevice)); }, 5);
+    const float d2d =
+        time_ms([&] { HV_CUDA_CHECK(cudaMemcpyAsync(b, a, bytes, cudaMemcpyDeviceToDevice)); }, 20);
     const double gb = static_cast<double>(bytes) / 1e9;
-    std::printf("{\"gpu\": \"%s\", \"bytes\": %zu, \"h2d_pinned_GBps\": %.2f, \"d2h_pinned_GBps\": %.2f, "
-                "\"h2d_pageable_GBps\": %.2f, \"d2d_copy_GBps_read_plus_write\": %.1f}\n",
-                prop.name, bytes, gb / (h2d_pinned / 1e3), gb / (d2h_pinned / 1e3),
-                gb / (h2d_pageable / 1e3), 2 * gb / (d2d / 1e3));
+    std::printf(
+        "{\"gpu\": \"%s\", \"bytes\": %zu, \"h2d_pinned_GBps\": %.2f, \"d2h_pinned_GBps\": %.2f, "
+        "\"h2d_pageable_GBps\": %.2f, \"d2d_copy_GBps_read_plus_write\": %.1f}\n",
+        prop.name, bytes, gb / (h2d_pinned / 1e3), gb / (d2h_pinned / 1e3),
+        gb / (h2d_pageable / 1e3), 2 * gb / (d2d / 1e3));
     cudaFree(a);
     cudaFree(b);
     cudaFreeHost(pinned);

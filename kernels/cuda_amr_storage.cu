@@ -80,13 +80,25 @@ std::vector<AmrPatchView> AmrTextureStorage::build(const StepView& host, bool pa
     if (table[a].dims[2] != table[b].dims[2]) return table[a].dims[2] > table[b].dims[2];
     return table[a].dims[1] > table[b].dims[1];
   });
-  struct Place { int x, y, z; };
+  struct Place {
+    int x, y, z;
+  };
   std::vector<Place> place(table.size());
   int x = 0, y = 0, z = 0, row_h = 0, slab_d = 0, used_h = 0;
   for (size_t i : order) {
     const int bx = table[i].dims[0] + 2, by = table[i].dims[1] + 2, bz = table[i].dims[2] + 2;
-    if (x + bx > width) { x = 0; y += row_h; row_h = 0; }
-    if (y + by > height) { x = 0; y = 0; z += slab_d; slab_d = 0; row_h = 0; }
+    if (x + bx > width) {
+      x = 0;
+      y += row_h;
+      row_h = 0;
+    }
+    if (y + by > height) {
+      x = 0;
+      y = 0;
+      z += slab_d;
+      slab_d = 0;
+      row_h = 0;
+    }
     place[i] = {x, y, z};
     x += bx;
     row_h = std::max(row_h, by);
@@ -98,10 +110,12 @@ std::vector<AmrPatchView> AmrTextureStorage::build(const StepView& host, bool pa
   int device = 0;
   HV_CUDA_CHECK(cudaGetDevice(&device));
   HV_CUDA_CHECK(cudaGetDeviceProperties(&prop, device));
-  if (width > prop.maxTexture3D[0] || used_h > prop.maxTexture3D[1] || depth > prop.maxTexture3D[2] ||
-      width >= (1 << 21) || used_h >= (1 << 21) || depth >= (1 << 21)) {
-    fail(ExitCode::runtime, "packed AMR atlas of {}x{}x{} texels exceeds the GPU's 3D texture limit {}x{}x{}",
-         width, used_h, depth, prop.maxTexture3D[0], prop.maxTexture3D[1], prop.maxTexture3D[2]);
+  if (width > prop.maxTexture3D[0] || used_h > prop.maxTexture3D[1] ||
+      depth > prop.maxTexture3D[2] || width >= (1 << 21) || used_h >= (1 << 21) ||
+      depth >= (1 << 21)) {
+    fail(ExitCode::runtime,
+         "packed AMR atlas of {}x{}x{} texels exceeds the GPU's 3D texture limit {}x{}x{}", width,
+         used_h, depth, prop.maxTexture3D[0], prop.maxTexture3D[1], prop.maxTexture3D[2]);
   }
   std::vector<float> atlas(size_t(width) * used_h * depth, 0.0f);
   for (size_t i = 0; i < table.size(); ++i) {
@@ -114,17 +128,20 @@ std::vector<AmrPatchView> AmrTextureStorage::build(const StepView& host, bool pa
       const int k = std::clamp(c - 1, 0, nz - 1);
       for (int b = 0; b < ny + 2; ++b) {
         const int j = std::clamp(b - 1, 0, ny - 1);
-        float* row = atlas.data() + (size_t(place[i].z + c) * used_h + place[i].y + b) * width + place[i].x;
+        float* row =
+            atlas.data() + (size_t(place[i].z + c) * used_h + place[i].y + b) * width + place[i].x;
         const float* src = samples + (size_t(k) * ny + j) * nx;
         row[0] = src[0];
         std::copy(src, src + nx, row + 1);
         row[nx + 1] = src[nx - 1];
       }
     }
-    const uint64_t cx = uint64_t(place[i].x + 1), cy = uint64_t(place[i].y + 1), cz = uint64_t(place[i].z + 1);
+    const uint64_t cx = uint64_t(place[i].x + 1), cy = uint64_t(place[i].y + 1),
+                   cz = uint64_t(place[i].z + 1);
     patch.offset = cx | (cy << 21) | (cz << 42);
   }
-  pack_ms_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  pack_ms_ =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   cudaArray_t array = make_array(atlas.data(), width, used_h, depth, stream);
   HV_CUDA_CHECK(cudaStreamSynchronize(stream));  // the host atlas goes out of scope
   arrays_.push_back(array);

@@ -25,9 +25,12 @@ AmrStorageChoice parse_amr_storage(const std::string& text) {
 
 const char* amr_storage_name(AmrStorageChoice storage) {
   switch (storage) {
-    case AmrStorageChoice::linear: return "linear";
-    case AmrStorageChoice::texture: return "texture";
-    case AmrStorageChoice::packed: return "packed";
+    case AmrStorageChoice::linear:
+      return "linear";
+    case AmrStorageChoice::texture:
+      return "texture";
+    case AmrStorageChoice::packed:
+      return "packed";
   }
   return "?";
 }
@@ -73,7 +76,9 @@ struct DeviceArray {
     reserve(host.size());
     count = host.size();
     source = host.data();
-    if (count > 0) HV_CUDA_CHECK(cudaMemcpyAsync(ptr, host.data(), count * sizeof(T), cudaMemcpyHostToDevice, stream));
+    if (count > 0)
+      HV_CUDA_CHECK(
+          cudaMemcpyAsync(ptr, host.data(), count * sizeof(T), cudaMemcpyHostToDevice, stream));
   }
   // Uploads only when the host array is another one than last time.
   void mirror(Span<const T> host, cudaStream_t stream) {
@@ -90,7 +95,12 @@ __device__ void add_counters(FrameCounters* counters, const PixelStats& st) {
   __shared__ unsigned long long s_nan, s_steps, s_bounds;
   __shared__ unsigned int s_layers;
   const bool first = threadIdx.x == 0 && threadIdx.y == 0;
-  if (first) { s_nan = 0; s_steps = 0; s_bounds = 0; s_layers = 0; }
+  if (first) {
+    s_nan = 0;
+    s_steps = 0;
+    s_bounds = 0;
+    s_layers = 0;
+  }
   __syncthreads();
   if (st.nan_samples) atomicAdd(&s_nan, static_cast<unsigned long long>(st.nan_samples));
   if (st.steps) atomicAdd(&s_steps, static_cast<unsigned long long>(st.steps));
@@ -152,7 +162,8 @@ __global__ void multi_end_kernel(const RenderParams params, MultiPassRay* rays, 
 }
 
 double elapsed_ms(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+      .count();
 }
 
 }  // namespace
@@ -201,8 +212,12 @@ CudaBackend::~CudaBackend() {
   if (s.stream) cudaStreamDestroy(s.stream);
 }
 
-const CudaStepStats& CudaBackend::step_stats() const { return state_->step_stats; }
-const CudaFrameTimes& CudaBackend::frame_times() const { return state_->frame_times; }
+const CudaStepStats& CudaBackend::step_stats() const {
+  return state_->step_stats;
+}
+const CudaFrameTimes& CudaBackend::frame_times() const {
+  return state_->frame_times;
+}
 
 void CudaBackend::set_step(const StepView& host_step) {
   State& s = *state_;
@@ -228,10 +243,12 @@ void CudaBackend::set_step(const StepView& host_step) {
   } else {
     s.step_stats.amr_bytes = host_step.amr_values.size_bytes();
   }
-  s.host_step_key = host_step.vertices.data() != nullptr ? static_cast<const void*>(host_step.vertices.data())
-                                                          : static_cast<const void*>(host_step.patches.data());
+  s.host_step_key = host_step.vertices.data() != nullptr
+                        ? static_cast<const void*>(host_step.vertices.data())
+                        : static_cast<const void*>(host_step.patches.data());
   s.step_stats.pack_ms = s.amr.pack_ms();
-  s.step_stats.device_bytes = s.step.bytes() + (s.storage != AmrStorageChoice::linear ? s.amr.bytes() : 0);
+  s.step_stats.device_bytes =
+      s.step.bytes() + (s.storage != AmrStorageChoice::linear ? s.amr.bytes() : 0);
   s.step_stats.upload_ms = elapsed_ms(start);
 }
 
@@ -288,7 +305,7 @@ void CudaBackend::render(const RenderParams& host_params, Method method, FrameIm
       if (peeled == 0) break;
     }
     multi_end_kernel<<<grid, block, 0, s.stream>>>(params, s.rays.ptr, s.rgba.ptr, s.depth.ptr,
-                                                  s.counters.ptr);
+                                                   s.counters.ptr);
   }
   HV_CUDA_CHECK(cudaGetLastError());
   HV_CUDA_CHECK(cudaEventRecord(s.stop, s.stream));
@@ -303,9 +320,12 @@ void CudaBackend::render(const RenderParams& host_params, Method method, FrameIm
   image.rgba.resize(pixels);
   image.depth.resize(pixels);
   FrameCounters counters{};
-  HV_CUDA_CHECK(cudaMemcpyAsync(image.rgba.data(), s.rgba.ptr, pixels * sizeof(Vec4f), cudaMemcpyDeviceToHost, s.stream));
-  HV_CUDA_CHECK(cudaMemcpyAsync(image.depth.data(), s.depth.ptr, pixels * sizeof(float), cudaMemcpyDeviceToHost, s.stream));
-  HV_CUDA_CHECK(cudaMemcpyAsync(&counters, s.counters.ptr, sizeof counters, cudaMemcpyDeviceToHost, s.stream));
+  HV_CUDA_CHECK(cudaMemcpyAsync(image.rgba.data(), s.rgba.ptr, pixels * sizeof(Vec4f),
+                                cudaMemcpyDeviceToHost, s.stream));
+  HV_CUDA_CHECK(cudaMemcpyAsync(image.depth.data(), s.depth.ptr, pixels * sizeof(float),
+                                cudaMemcpyDeviceToHost, s.stream));
+  HV_CUDA_CHECK(cudaMemcpyAsync(&counters, s.counters.ptr, sizeof counters, cudaMemcpyDeviceToHost,
+                                s.stream));
   HV_CUDA_CHECK(cudaStreamSynchronize(s.stream));
   s.frame_times.download_ms = elapsed_ms(download_start);
   image.stats.nan_samples = counters.nan_samples;

@@ -13,7 +13,9 @@ namespace {
 
 constexpr uint64_t kAlign = 256;
 
-uint64_t aligned(uint64_t bytes) { return (bytes + kAlign - 1) / kAlign * kAlign; }
+uint64_t aligned(uint64_t bytes) {
+  return (bytes + kAlign - 1) / kAlign * kAlign;
+}
 
 // Walks the arrays of a StepView in a fixed order; `visit(host_bytes, size, assign)` is
 // called for each so that sizing and copying share one list.
@@ -21,9 +23,10 @@ template <typename Visit>
 void for_each_array(const StepView& host, StepView& view, Visit&& visit) {
   auto one = [&](const auto& host_span, auto& span) {
     using T = std::remove_const_t<std::remove_reference_t<decltype(*host_span.data())>>;
-    visit(static_cast<const void*>(host_span.data()), host_span.size() * sizeof(T), [&](void* device) {
-      span = Span<const T>(static_cast<const T*>(device), host_span.size());
-    });
+    visit(static_cast<const void*>(host_span.data()), host_span.size() * sizeof(T),
+          [&](void* device) {
+            span = Span<const T>(static_cast<const T*>(device), host_span.size());
+          });
   };
   one(host.vertices, view.vertices);
   one(host.tets, view.tets);
@@ -42,7 +45,8 @@ void for_each_array(const StepView& host, StepView& view, Visit&& visit) {
 uint64_t DeviceStep::bytes_for(const StepView& host) {
   uint64_t total = 0;
   StepView scratch;
-  for_each_array(host, scratch, [&](const void*, uint64_t size, auto&&) { total += aligned(size); });
+  for_each_array(host, scratch,
+                 [&](const void*, uint64_t size, auto&&) { total += aligned(size); });
   return total;
 }
 
@@ -57,7 +61,8 @@ DeviceStep DeviceStep::upload(const StepView& host, void* stream) {
   const auto cuda_stream = static_cast<cudaStream_t>(stream);
   for_each_array(host, step.view_, [&](const void* src, uint64_t size, auto&& assign) {
     void* dst = base + offset;
-    if (size > 0) HV_CUDA_CHECK(cudaMemcpyAsync(dst, src, size, cudaMemcpyHostToDevice, cuda_stream));
+    if (size > 0)
+      HV_CUDA_CHECK(cudaMemcpyAsync(dst, src, size, cudaMemcpyHostToDevice, cuda_stream));
     assign(size > 0 ? dst : nullptr);
     offset += aligned(size);
   });
@@ -71,7 +76,9 @@ void DeviceStep::release() {
   view_ = StepView{};
 }
 
-DeviceStep::~DeviceStep() { release(); }
+DeviceStep::~DeviceStep() {
+  release();
+}
 
 DeviceStep::DeviceStep(DeviceStep&& other) noexcept
     : base_(std::exchange(other.base_, nullptr)),

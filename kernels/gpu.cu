@@ -10,8 +10,9 @@ std::optional<GpuInfo> find_gpu(std::string* why_not) {
   const cudaError_t error = cudaGetDeviceCount(&count);
   if (error != cudaSuccess || count == 0) {
     if (why_not != nullptr)
-      *why_not = error != cudaSuccess ? std::string("no usable CUDA device: ") + cudaGetErrorString(error)
-                                      : std::string("no CUDA device found");
+      *why_not = error != cudaSuccess
+                     ? std::string("no usable CUDA device: ") + cudaGetErrorString(error)
+                     : std::string("no CUDA device found");
     cudaGetLastError();  // clear the sticky error so later calls are not confused
     return std::nullopt;
   }
@@ -35,6 +36,8 @@ std::optional<GpuInfo> find_gpu(std::string* why_not) {
   return info;
 }
 
-bool built_with_cuda() { return true; }
+bool built_with_cuda() {
+  return true;
+}
 
 }  // namespace hv
