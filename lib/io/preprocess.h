@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "core/progress.h"
 #include "io/chunk_format.h"
 #include "io/store_types.h"
@@ -82,6 +84,23 @@ struct PreprocessReport {
 // magnitudes), or exactly `fields` when given (Error(usage) naming one that does not exist).
 std::vector<PreprocessVariable> select_variables(const Series& series,
                                                  const ImportOptions& options);
+
+// Steps to preprocess, wherever they come from: the VTK series (preprocess_series) or a
+// generator in memory (benchmarks on machines without VTK).
+struct StepSource {
+  std::string name;                   // the manifest's "source" and messages
+  std::vector<int64_t> source_steps;  // the source indices to store, in store order
+  std::vector<double> times;          // the time of each source index
+  std::vector<PreprocessVariable> variables;
+  nlohmann::json settings;  // what else decides the output (into the settings fingerprint)
+  // Source step `index` (called from several threads at once); *flipped_cells gets the count
+  // of cells the import re-oriented.
+  std::function<HybridStep(int64_t index, uint64_t* flipped_cells)> read;
+};
+
+// The store of `source` (options.series_path, steps and import are not used; the settings'
+// variables come from the source). Failure handling as preprocess_series.
+PreprocessReport preprocess_source(const StepSource& source, const PreprocessOptions& options);
 
 // The whole run. Throws Error(invalid_input) naming the file for bad input, Error(usage) for
 // an existing store without --force/--resume; on failure no temporary file is left, finished
