@@ -156,16 +156,6 @@ void write_exr(const std::string& path, int width, int height,
   write_with_oiio(path, "openexr", spec, OIIO::TypeDesc::FLOAT, pixels);
 }
 
-float linear_to_srgb(float linear) {
-  const float v = clamp_to(linear, 0.0f, 1.0f);
-  return v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;
-}
-
-float srgb_to_linear(float encoded) {
-  const float v = clamp_to(encoded, 0.0f, 1.0f);
-  return v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
-}
-
 std::vector<uint8_t> to_srgb8_straight(std::span<const float> rgba) {
   std::vector<uint8_t> out(rgba.size());
   for (size_t i = 0; i + 3 < rgba.size(); i += 4) {

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "io/srgb.h"
 #include "kernels/camera.h"
 
 namespace hv {
@@ -48,10 +49,6 @@ void write_png(const std::string& path, int width, int height,
 // channels 1 (grey), 3 (RGB) or 4 (RGBA).
 void write_png_rgba8(const std::string& path, int width, int height,
                      std::span<const uint8_t> pixels, int channels = 4);
-
-// The sRGB transfer function (IEC 61966-2-1) and its inverse, on [0, 1].
-float linear_to_srgb(float linear);
-float srgb_to_linear(float encoded);
 
 // Premultiplied linear RGBA -> straight-alpha sRGB 8-bit RGBA (what write_png stores).
 std::vector<uint8_t> to_srgb8_straight(std::span<const float> rgba_premultiplied_linear);

@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "core/error.h"
-#include "io/image_output.h"
+#include "io/srgb.h"
 
 namespace hv {
 
