@@ -227,6 +227,8 @@ void CudaBackend::set_step(const StepView& host_step) {
   std::vector<AmrPatchView> table;
   if (s.storage != AmrStorageChoice::linear && host_step.has_amr()) {
     table = s.amr.build(host_step, s.storage == AmrStorageChoice::packed, s.stream);
+    HV_CUDA_CHECK(cudaStreamSynchronize(s.stream));
+    s.step_stats.amr_upload_ms = elapsed_ms(start);
     upload_view.patches = make_span(table);
     upload_view.amr_values = {};  // the samples live in textures
   } else {

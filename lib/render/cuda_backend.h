@@ -28,6 +28,7 @@ const char* multi_pass_launch_name(MultiPassLaunch launch);
 
 struct CudaStepStats {
   double upload_ms = 0;       // host -> device, step arrays and AMR storage (incl. allocation)
+  double amr_upload_ms = 0;   // of which the AMR storage: textures or atlas (packing included)
   double pack_ms = 0;         // host-side packing of the atlas (packed storage only)
   uint64_t device_bytes = 0;  // bytes held on the device for the step
   uint64_t amr_bytes = 0;     // of which the AMR storage

@@ -233,6 +233,7 @@ Renderer::GpuTimes Renderer::gpu_times() const {
 #ifdef HV_WITH_CUDA
   if (const auto& cuda = state_->cuda) {
     t.step_upload_ms = cuda->step_stats().upload_ms;
+    t.amr_upload_ms = cuda->step_stats().amr_upload_ms;
     t.pack_ms = cuda->step_stats().pack_ms;
     t.device_bytes = cuda->step_stats().device_bytes;
     t.amr_bytes = cuda->step_stats().amr_bytes;

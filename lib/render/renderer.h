@@ -126,7 +126,8 @@ class Renderer {
   bool uses_cuda() const;
   // GPU timings of the last set_step / render, as JSON-ready numbers (empty on the CPU).
   struct GpuTimes {
-    double step_upload_ms = 0, pack_ms = 0, frame_upload_ms = 0, kernel_ms = 0, download_ms = 0;
+    double step_upload_ms = 0, amr_upload_ms = 0, pack_ms = 0, frame_upload_ms = 0, kernel_ms = 0,
+           download_ms = 0;
     uint64_t device_bytes = 0, amr_bytes = 0;
     int32_t passes = 0;
   };

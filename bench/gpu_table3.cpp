@@ -1,0 +1,317 @@
+// The paper's Tables 2 and 3 on the synthetic turbine, in one process and without VTK, so it
+// runs on a GPU machine that has none of the Debian packages (scripts/gpu-bundle):
+//  1. the turbine's steps are generated in memory (hv-synth's generator) and preprocessed into
+//     a store (preprocess_source, the same code as hv-preprocess): per-step time by stage and
+//     stored bytes by section (Table 2);
+//  2. step 1 (a delta step) is read back from disk with the page cache dropped, once with what
+//     single-pass needs and once with what multi-pass needs: SSD -> host (Table 3, rows 1-4);
+//  3. per AMR storage (linear, texture objects, packed atlas): host -> GPU, AMR storage and the
+//     rest apart, and device bytes (rows 5-9);
+//  4. per method and storage (and multi-pass launch): render time at --image (median of
+//     --frames), with the demo scene's view and transfer function (rows 10-11);
+//  5. accuracy at --check-size: each GPU image against the CPU image of the same settings
+//     (MSE, linear RGBA) and against the reference integrator (PSNR).
+// Without a GPU the steps 3-4 run on the CPU backend (to check the driver anywhere).
+//
+//   bench_gpu_table3 --size tiny|small|large --dir DIR [--image 1024] [--frames 5]
+//                    [--check-size 256] [--steps 2] [--threads 0] [--compress none|zstd]
+//                    [--scene configs/turbine_orbit.toml] [--skip-cpu]
+//
+// Prints one JSON object on stdout and a readable summary on stderr.
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "core/parallel.h"
+#include "io/preprocess.h"
+#include "io/store_reader.h"
+#include "render/gpu.h"
+#include "render/renderer.h"
+#include "render/scene.h"
+#include "synth/turbine_series.h"
+
+namespace fs = std::filesystem;
+using namespace hv;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[v.size() / 2];
+}
+
+double mse(const FrameImage& a, const FrameImage& b) {
+  double sum = 0;
+  for (size_t i = 0; i < a.rgba.size(); ++i) {
+    const Vec4f d = a.rgba[i] - b.rgba[i];
+    sum += double(d.x) * d.x + double(d.y) * d.y + double(d.z) * d.z + double(d.w) * d.w;
+  }
+  return sum / (4.0 * double(std::max<size_t>(a.rgba.size(), 1)));
+}
+
+double psnr(double error) {
+  return error > 0 ? 10.0 * std::log10(1.0 / error) : 999.0;
+}
+
+// Writes back and drops the store's pages from the page cache, so the next read comes from
+// the disk (as root the whole cache is dropped too; elsewhere that part is skipped).
+bool drop_page_cache(const std::string& dir) {
+  bool all = true;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    const int fd = ::open(entry.path().c_str(), O_RDONLY);
+    if (fd < 0) continue;
+    ::fdatasync(fd);
+    all = ::posix_fadvise(fd, 0, 0, POSIX_FADV_DONTNEED) == 0 && all;
+    ::close(fd);
+  }
+  if (FILE* f = std::fopen("/proc/sys/vm/drop_caches", "w")) {
+    ::sync();
+    std::fputs("1\n", f);
+    std::fclose(f);
+  }
+  return all;
+}
+
+const char* kStageNames[] = {
+    "generate", "cell_to_point", "tetrahedralize", "connectivity", "rigid", "gradients", "amr",
+    "kd",       "write"};
+
+nlohmann::json stage_json(const StageTimes& t, double steps) {
+  const double values[] = {t.import_s,
+                           t.cell_to_point_s,
+                           t.tetrahedralize_s,
+                           t.connectivity_s,
+                           t.rigid_s,
+                           t.gradients_s,
+                           t.amr_s,
+                           t.kd_s,
+                           t.write_s};
+  nlohmann::json j;
+  for (size_t i = 0; i < std::size(values); ++i) j[kStageNames[i]] = values[i] / steps;
+  j["total"] = t.total() / steps;
+  return j;
+}
+
+struct Config {
+  Method method;
+  std::string storage;
+  std::string launch;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"The paper's Tables 2 and 3 on the synthetic turbine", "bench_gpu_table3"};
+  std::string size_name = "tiny", dir, compress = "none", scene_path = "configs/turbine_orbit.toml";
+  int image = 1024, frames = 5, check_size = 256, steps = 2, threads = 0;
+  bool skip_cpu = false;
+  app.add_option("--size", size_name)->check(CLI::IsMember({"tiny", "small", "large"}));
+  app.add_option("--dir", dir, "Scratch directory for the store (replaced)")->required();
+  app.add_option("--image", image)->check(CLI::Range(16, 8192));
+  app.add_option("--frames", frames)->check(CLI::Range(1, 1000));
+  app.add_option("--check-size", check_size)->check(CLI::Range(16, 4096));
+  app.add_option("--steps", steps, "Steps to preprocess (at least 2: step 1 is a delta)")
+      ->check(CLI::Range(2, 1000));
+  app.add_option("--threads", threads, "Preprocessing threads (0: all cores)");
+  app.add_option("--compress", compress)->check(CLI::IsMember({"zstd", "none"}));
+  app.add_option("--scene", scene_path);
+  app.add_flag("--skip-cpu", skip_cpu, "No CPU comparison (GPU render times only)");
+  CLI11_PARSE(app, argc, argv);
+  spdlog::set_level(spdlog::level::warn);
+
+  try {
+    nlohmann::json out;
+    const SynthSize size = parse_synth_size(size_name);
+    out["case"] = size_name;
+    set_thread_count(threads);
+    out["threads"] = thread_count();
+
+    // 1. Generate and preprocess (Table 2).
+    const TurbineGenerator generator(turbine_case(size), 1, 0.0);
+    StepSource source;
+    source.name = std::string("synthetic turbine (") + size_name + ")";
+    for (int s = 0; s < steps; ++s) {
+      source.source_steps.push_back(s);
+      source.times.push_back(generator.time_of(s));
+    }
+    for (const char* name : {"vorticity_magnitude", "pressure"}) {
+      source.variables.push_back({name, Association::point, Association::cell, true, true});
+    }
+    source.settings = {{"synthetic", size_name}, {"seed", 1}};
+    source.read = [&generator](int64_t index, uint64_t* flipped) {
+      *flipped = 0;
+      return generator.make_step(int(index));
+    };
+    const std::string store = (fs::path(dir) / "store").string();
+    fs::remove_all(store);
+    fs::create_directories(dir);
+    PreprocessOptions options;
+    options.output = store;
+    options.codec = compress == "zstd" ? Codec::zstd : Codec::none;
+    options.created_by = "bench_gpu_table3";
+    const PreprocessReport report = preprocess_source(source, options);
+    nlohmann::json pre;
+    pre["steps"] = report.steps;
+    pre["wall_s"] = report.wall_s;
+    pre["per_step_s"] = stage_json(report.times, double(report.steps));
+    pre["base_mb"] = double(report.base_bytes) / 1e6;
+    pre["store_mb"] = double(report.store_bytes) / 1e6;
+    for (uint32_t kind = 1; kind < report.section_bytes.size(); ++kind) {
+      if (report.section_bytes[kind] == 0) continue;
+      pre["section_mb_per_step"][section_kind_name(SectionKind(kind))] =
+          double(report.section_bytes[kind]) / 1e6 / double(report.steps);
+    }
+    out["preprocess"] = pre;
+    std::fprintf(stderr, "preprocess: %d steps, %.2f s per step (%d threads), store %.1f MB\n",
+                 steps, report.times.total() / double(report.steps), thread_count(),
+                 double(report.store_bytes) / 1e6);
+
+    // 2. SSD -> host: step 1 with what each method needs, page cache dropped.
+    const StoreReader reader = StoreReader::open(store);
+    const Scene scene = load_scene(scene_path);
+    const std::string field = scene.field.empty() ? "vorticity_magnitude" : scene.field;
+    const bool shading = scene.lighting.enabled;
+    nlohmann::json load;
+    HostStep step_spm, step_mpm;
+    for (const bool spm : {true, false}) {
+      out["page_cache_dropped"] = drop_page_cache(store);
+      ReadStats stats;
+      const auto start = Clock::now();
+      HostStep host = reader.read_step(1, StepNeeds{field, shading, spm}, &stats);
+      const double wall = ms_since(start);
+      nlohmann::json row{{"bytes", stats.bytes_read},
+                         {"read_ms", stats.read_s * 1e3},
+                         {"decompress_ms", stats.decompress_s * 1e3},
+                         {"reconstruct_ms", stats.reconstruct_s * 1e3},
+                         {"total_ms", wall},
+                         {"host_step_bytes", host.bytes()}};
+      load[spm ? "single_pass" : "multi_pass"] = row;
+      std::fprintf(stderr, "SSD->host %-11s %8.1f ms (%.1f MB read)\n",
+                   spm ? "single-pass" : "multi-pass", wall, double(stats.bytes_read) / 1e6);
+      (spm ? step_spm : step_mpm) = std::move(host);
+    }
+    out["ssd_to_host"] = load;
+    const StepView& view = step_spm.view();
+    out["tets"] = view.tets.size();
+    out["amr_patches"] = view.patches.size();
+    out["amr_samples"] = view.amr_values.size();
+
+    Scene framed = scene;
+    framed.width = framed.height = image;
+    const CameraView camera = framed.camera_view(0, view.domain);
+    Scene checked = scene;
+    checked.width = checked.height = check_size;
+    const CameraView check_camera = checked.camera_view(0, view.domain);
+    auto settings_for = [&](Method method) {
+      RenderSettings s = scene.render_settings({view.value_min, view.value_max}, view.domain);
+      s.method = method;
+      return s;
+    };
+
+    // The CPU images at the check size: each method and the reference (ground truth).
+    std::string why;
+    const auto gpu = find_gpu(&why);
+    out["gpu"] = gpu ? gpu->name : "none (" + why + ")";
+    std::vector<FrameImage> cpu_images(3);
+    FrameImage reference;
+    const Method methods[] = {Method::single_pass, Method::multi_pass, Method::reference};
+    if (!skip_cpu || !gpu) {
+      for (int m = 0; m < 3; ++m) {
+        Renderer cpu;
+        cpu.set_step((methods[m] == Method::multi_pass ? step_mpm : step_spm).view());
+        const auto start = Clock::now();
+        cpu_images[m] = cpu.render(check_camera, settings_for(methods[m]));
+        out["cpu_check"][method_name(methods[m])]["ms"] = ms_since(start);
+      }
+      reference = cpu_images[2];
+      for (int m = 0; m < 2; ++m) {
+        out["cpu_check"][method_name(methods[m])]["psnr_vs_reference"] =
+            psnr(mse(cpu_images[m], reference));
+      }
+    }
+
+    // 3-5. Per storage: upload; per method: render time and accuracy.
+    std::vector<Config> configs;
+    const std::vector<std::string> storages =
+        gpu ? std::vector<std::string>{"linear", "texture", "packed"}
+            : std::vector<std::string>{"cpu"};
+    for (const std::string& storage : storages) {
+      configs.push_back({Method::single_pass, storage, "per-pass"});
+      configs.push_back({Method::multi_pass, storage, "per-pass"});
+      if (gpu) configs.push_back({Method::multi_pass, storage, "one-kernel"});
+    }
+    if (gpu) configs.push_back({Method::reference, "linear", "per-pass"});
+    for (const Config& config : configs) {
+      const HostStep& host = config.method == Method::multi_pass ? step_mpm : step_spm;
+      const RenderSettings settings = settings_for(config.method);
+      Renderer renderer;
+      if (gpu) renderer.use_cuda({config.storage, config.launch});
+      auto start = Clock::now();
+      renderer.set_step(host.view());
+      const double set_step_ms = ms_since(start);
+      const Renderer::GpuTimes step_times = renderer.gpu_times();
+      nlohmann::json row{
+          {"method", method_name(config.method)},    {"amr_storage", config.storage},
+          {"multi_pass_launch", config.launch},      {"set_step_ms", set_step_ms},
+          {"upload_ms", step_times.step_upload_ms},  {"amr_upload_ms", step_times.amr_upload_ms},
+          {"pack_ms", step_times.pack_ms},           {"device_bytes", step_times.device_bytes},
+          {"amr_device_bytes", step_times.amr_bytes}};
+      // The reference is the ground truth, not a contender: it is timed at the check size.
+      const bool full = config.method != Method::reference;
+      const CameraView& timed_camera = full ? camera : check_camera;
+      renderer.render(timed_camera, settings);  // warm-up (BVHs, tables)
+      std::vector<double> kernel_ms, frame_ms;
+      for (int f = 0; f < (full ? frames : 1); ++f) {
+        const FrameImage frame = renderer.render(timed_camera, settings);
+        frame_ms.push_back(frame.stats.ms);
+        kernel_ms.push_back(renderer.gpu_times().kernel_ms);
+      }
+      row["image"] = full ? image : check_size;
+      row["frame_ms_median"] = median(frame_ms);
+      row["kernel_ms_median"] = median(kernel_ms);
+      row["passes"] = renderer.gpu_times().passes;
+      if (!cpu_images[0].rgba.empty()) {
+        const FrameImage small = renderer.render(check_camera, settings);
+        const int m = config.method == Method::single_pass  ? 0
+                      : config.method == Method::multi_pass ? 1
+                                                            : 2;
+        row["mse_vs_cpu"] = mse(small, cpu_images[m]);
+        row["psnr_vs_reference"] = psnr(mse(small, reference));
+      }
+      std::fprintf(stderr,
+                   "%-11s %-8s %-10s upload %8.1f ms (AMR %7.1f, pack %7.1f) %6.1f MB  frame "
+                   "%8.2f ms  kernel %8.2f ms  mse %.1e\n",
+                   method_name(config.method), config.storage.c_str(), config.launch.c_str(),
+                   step_times.step_upload_ms, step_times.amr_upload_ms, step_times.pack_ms,
+                   double(step_times.device_bytes) / 1e6, median(frame_ms), median(kernel_ms),
+                   row.value("mse_vs_cpu", -1.0));
+      out["runs"].push_back(row);
+    }
+    std::printf("%s\n", out.dump(1).c_str());
+  } catch (const Error& e) {
+    std::fprintf(stderr, "bench_gpu_table3: %s\n", e.what());
+    return int(e.code());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_gpu_table3: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
