@@ -15,7 +15,7 @@
 //
 //   bench_gpu_table3 --size tiny|small|large --dir DIR [--image 1024] [--frames 5]
 //                    [--check-size 256] [--steps 2] [--threads 0] [--compress none|zstd]
-//                    [--scene configs/turbine_orbit.toml] [--skip-cpu]
+//                    [--scene configs/turbine_orbit.toml] [--skip-cpu] [--preprocess-only]
 //
 // Prints one JSON object on stdout and a readable summary on stderr.
 #include <fcntl.h>
@@ -122,7 +122,7 @@ int main(int argc, char** argv) {
   CLI::App app{"The paper's Tables 2 and 3 on the synthetic turbine", "bench_gpu_table3"};
   std::string size_name = "tiny", dir, compress = "none", scene_path = "configs/turbine_orbit.toml";
   int image = 1024, frames = 5, check_size = 256, steps = 2, threads = 0;
-  bool skip_cpu = false;
+  bool skip_cpu = false, preprocess_only = false;
   app.add_option("--size", size_name)->check(CLI::IsMember({"tiny", "small", "large"}));
   app.add_option("--dir", dir, "Scratch directory for the store (replaced)")->required();
   app.add_option("--image", image)->check(CLI::Range(16, 8192));
@@ -134,6 +134,7 @@ int main(int argc, char** argv) {
   app.add_option("--compress", compress)->check(CLI::IsMember({"zstd", "none"}));
   app.add_option("--scene", scene_path);
   app.add_flag("--skip-cpu", skip_cpu, "No CPU comparison (GPU render times only)");
+  app.add_flag("--preprocess-only", preprocess_only, "Stop after Table 2 (keeps the store)");
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(spdlog::level::warn);
 
@@ -183,6 +184,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "preprocess: %d steps, %.2f s per step (%d threads), store %.1f MB\n",
                  steps, report.times.total() / double(report.steps), thread_count(),
                  double(report.store_bytes) / 1e6);
+    if (preprocess_only) {
+      std::printf("%s\n", out.dump(1).c_str());
+      return 0;
+    }
 
     // 2. SSD -> host: step 1 with what each method needs, page cache dropped.
     const StoreReader reader = StoreReader::open(store);

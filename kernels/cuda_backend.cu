@@ -219,13 +219,15 @@ const CudaFrameTimes& CudaBackend::frame_times() const {
   return state_->frame_times;
 }
 
-void CudaBackend::set_step(const StepView& host_step) {
+void CudaBackend::set_step(const StepView& host_step, const StepView* resident) {
   State& s = *state_;
   const auto start = std::chrono::steady_clock::now();
   s.step_stats = CudaStepStats{};
-  StepView upload_view = host_step;
+  s.step = DeviceStep{};
+  const bool textures = s.storage != AmrStorageChoice::linear && host_step.has_amr();
+  StepView upload_view = resident != nullptr ? StepView{} : host_step;
   std::vector<AmrPatchView> table;
-  if (s.storage != AmrStorageChoice::linear && host_step.has_amr()) {
+  if (textures) {
     table = s.amr.build(host_step, s.storage == AmrStorageChoice::packed, s.stream);
     HV_CUDA_CHECK(cudaStreamSynchronize(s.stream));
     s.step_stats.amr_upload_ms = elapsed_ms(start);
@@ -234,10 +236,13 @@ void CudaBackend::set_step(const StepView& host_step) {
   } else {
     s.amr.release();
   }
+  // Either the whole step, or (over a resident copy) only the patch table of the textures.
   s.step = DeviceStep::upload(upload_view, s.stream);
   HV_CUDA_CHECK(cudaStreamSynchronize(s.stream));
-  s.device_view = s.step.view();
-  if (s.storage != AmrStorageChoice::linear && host_step.has_amr()) {
+  s.device_view = resident != nullptr ? *resident : s.step.view();
+  if (textures) {
+    s.device_view.patches = s.step.view().patches;
+    s.device_view.amr_values = {};
     s.device_view.amr_storage =
         s.storage == AmrStorageChoice::packed ? kAmrPackedAtlas : kAmrTextureObjects;
     s.device_view.amr_atlas = s.amr.atlas_texture();
@@ -249,8 +254,7 @@ void CudaBackend::set_step(const StepView& host_step) {
                         ? static_cast<const void*>(host_step.vertices.data())
                         : static_cast<const void*>(host_step.patches.data());
   s.step_stats.pack_ms = s.amr.pack_ms();
-  s.step_stats.device_bytes =
-      s.step.bytes() + (s.storage != AmrStorageChoice::linear ? s.amr.bytes() : 0);
+  s.step_stats.device_bytes = s.step.bytes() + (textures ? s.amr.bytes() : 0);
   s.step_stats.upload_ms = elapsed_ms(start);
 }
 

@@ -45,7 +45,7 @@ HostStep make_step(int64_t step) {
 // 0.5; depth = the step. Records the settings' range and the steps it was handed.
 class RecordingRenderer final : public FrameRenderer {
  public:
-  void set_step(const StepView& step) override {
+  void set_step(const StepView& step, const StepView*) override {
     current_ = static_cast<float>(step.value_min);  // make_step: value_min == step
     set_steps.push_back(static_cast<int64_t>(current_));
   }

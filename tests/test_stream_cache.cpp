@@ -1,6 +1,7 @@
 // The three-level step cache against fake steps: fetch order, eviction, capacities, the step in
 // use, oversize and unreadable steps, the device level, and concurrent use (also run under
 // ThreadSanitizer by scripts/test).
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <future>
@@ -229,20 +230,62 @@ TEST_CASE("the device level serves device views and reports each load once", "[s
   CHECK(cache.acquire_frame(3).view().vertex_values[0] == 2.0f);
 }
 
-TEST_CASE("with a device the host level gives up copies already in L1 first", "[stream][cache]") {
+TEST_CASE("with a device a step is served from both levels, its host copy pinned",
+          "[stream][cache]") {
   FakeLoader fake;
   FakeDeviceLevel device(1ull << 30);
   StepCache cache(fake.loader(), StepPriority::for_schedule(iota_steps(8), 8),
                   {.host_capacity = 2 * kStepBytes, .device_capacity = 4 * kStepBytes}, &device);
   cache.wait_idle();
-  // L1 holds the first four; L2, instead of keeping their copies, holds the two after them.
-  CHECK(cache.device_resident() == std::vector<int64_t>{0, 1, 2, 3});
-  CHECK(cache.host_resident() == std::vector<int64_t>{4, 5});
+  // The frame's preparation reads the host copy: L1 runs ahead of L2 by nothing.
+  CHECK(cache.device_resident() == std::vector<int64_t>{0, 1});
+  CHECK(cache.host_resident() == std::vector<int64_t>{0, 1});
+  for (int64_t frame = 0; frame < 8; ++frame) {
+    StepLease lease = cache.acquire_frame(frame);
+    REQUIRE(lease.on_device());
+    CHECK(lease.view().vertex_values[0] == static_cast<float>(frame));
+    CHECK(lease.host_view().vertex_values[0] == static_cast<float>(frame));
+    CHECK(lease.view().vertex_values.data() != lease.host_view().vertex_values.data());
+    // While the lease lives, later steps come up without evicting its copies.
+    cache.wait_idle();
+    const std::vector<int64_t> host = cache.host_resident();
+    CHECK(std::find(host.begin(), host.end(), frame) != host.end());
+  }
+  CHECK(fake.calls == 8);  // nothing read twice
+}
+
+TEST_CASE("a GPU out of memory below the cache's capacity shrinks L1 and retries",
+          "[stream][cache]") {
+  FakeLoader fake;
+  // The GPU claims room for 6 steps but holds only 3 (another program took the rest).
+  FakeDeviceLevel device(1ull << 30, {}, 3 * kStepBytes);
+  StepCache cache(fake.loader(), StepPriority::for_schedule(iota_steps(8), 8),
+                  {.host_capacity = 8 * kStepBytes, .device_capacity = 6 * kStepBytes}, &device);
+  cache.wait_idle();
+  CHECK(device.out_of_memory >= 1);
+  CHECK(cache.counters().device_shrinks == 1);
+  CHECK(cache.device_capacity() == 3 * kStepBytes);
+  CHECK(cache.device_resident() == std::vector<int64_t>{0, 1, 2});
   for (int64_t frame = 0; frame < 8; ++frame) {
     StepLease lease = cache.acquire_frame(frame);
     CHECK(lease.view().vertex_values[0] == static_cast<float>(frame));
   }
-  CHECK(fake.calls == 8);  // nothing read twice
+  CHECK(cache.counters().device_bytes <= 3 * kStepBytes);
+}
+
+TEST_CASE("a step the GPU cannot hold even alone fails with both sizes", "[stream][cache]") {
+  FakeLoader fake;
+  FakeDeviceLevel device(1ull << 30, {}, kStepBytes / 2);
+  StepCache cache(fake.loader(), StepPriority::for_schedule(iota_steps(2), 2),
+                  {.host_capacity = 4 * kStepBytes, .device_capacity = 4 * kStepBytes}, &device);
+  try {
+    cache.acquire_frame(0);
+    FAIL("acquire should throw");
+  } catch (const Error& e) {
+    CHECK(e.code() == ExitCode::runtime);
+    CHECK_THAT(e.what(), Catch::Contains("step 0 needs 4.00 KiB of GPU memory") &&
+                             Catch::Contains("no room for it even with nothing else cached"));
+  }
 }
 
 TEST_CASE("a step not yet read is waited for and reported from disk", "[stream][cache]") {

@@ -59,10 +59,19 @@ struct FakeLoader {
 // "Device" memory is host memory here; a view into it is checked against the buffer's range.
 class FakeDeviceStep : public DeviceUpload {
  public:
-  FakeDeviceStep(const PackedStep& step, std::chrono::microseconds delay)
-      : memory_(step.bytes()), view_(), bytes_(step.bytes()), delay_(delay) {
+  FakeDeviceStep(const PackedStep& step, std::chrono::microseconds delay,
+                 std::shared_ptr<std::atomic<uint64_t>> live = nullptr)
+      : memory_(step.bytes()),
+        view_(),
+        bytes_(step.bytes()),
+        delay_(delay),
+        live_(std::move(live)) {
     if (step.bytes() > 0) std::memcpy(memory_.data(), step.buffer.data(), step.bytes());
     view_ = step.view_at(memory_.data());
+    if (live_) *live_ += bytes_;
+  }
+  ~FakeDeviceStep() override {
+    if (live_) *live_ -= bytes_;
   }
   void wait() override {
     if (delay_.count() > 0) std::this_thread::sleep_for(delay_);
@@ -77,23 +86,34 @@ class FakeDeviceStep : public DeviceUpload {
   StepView view_;
   uint64_t bytes_;
   std::chrono::microseconds delay_;
+  std::shared_ptr<std::atomic<uint64_t>> live_;
 };
 
 class FakeDeviceLevel : public DeviceLevel {
  public:
-  explicit FakeDeviceLevel(uint64_t free_bytes, std::chrono::microseconds delay = {})
-      : free_(free_bytes), delay_(delay) {}
+  // `free_bytes` is what free_bytes() reports; `real_bytes` (0: unlimited) what the "device"
+  // really holds: an upload beyond it throws DeviceOutOfMemory, as cudaMalloc would.
+  explicit FakeDeviceLevel(uint64_t free_bytes, std::chrono::microseconds delay = {},
+                           uint64_t real_bytes = 0)
+      : free_(free_bytes), delay_(delay), real_(real_bytes) {}
   std::unique_ptr<DeviceUpload> upload(const PackedStep& step) override {
     ++uploads;
-    return std::make_unique<FakeDeviceStep>(step, delay_);
+    if (real_ != 0 && *live_ + step.bytes() > real_) {
+      ++out_of_memory;
+      throw DeviceOutOfMemory("cudaMallocAsync: cudaErrorMemoryAllocation (out of memory)");
+    }
+    return std::make_unique<FakeDeviceStep>(step, delay_, live_);
   }
   uint64_t free_bytes() const override { return free_; }
   std::string name() const override { return "fake device"; }
   std::atomic<int> uploads{0};
+  std::atomic<int> out_of_memory{0};
 
  private:
   uint64_t free_;
   std::chrono::microseconds delay_;
+  uint64_t real_;
+  std::shared_ptr<std::atomic<uint64_t>> live_ = std::make_shared<std::atomic<uint64_t>>(0);
 };
 
 inline std::vector<int64_t> events_of(const std::vector<CacheEvent>& events,

@@ -33,8 +33,13 @@ fs::path fresh_dir(const std::string& name) {
 // sees which step each frame was given; optionally raises a signal while rendering one frame.
 class StepPainter final : public FrameRenderer {
  public:
-  void set_step(const StepView& step) override {
+  void set_step(const StepView& step, const StepView* device_copy) override {
     current_ = step.vertex_values.empty() ? -1.0f : step.vertex_values[0];
+    device_steps.push_back(device_copy == nullptr || device_copy->vertex_values.empty()
+                               ? -1
+                               : static_cast<int64_t>(device_copy->vertex_values[0]));
+    shared_memory +=
+        device_copy != nullptr && device_copy->vertex_values.data() == step.vertex_values.data();
   }
   FrameImage render(const CameraView& camera, const RenderSettings&) override {
     if (rendered == raise_at) std::raise(SIGINT);
@@ -49,6 +54,8 @@ class StepPainter final : public FrameRenderer {
     return image;
   }
   std::vector<int64_t> steps;
+  std::vector<int64_t> device_steps;  // per set_step: the device copy's step, -1 without one
+  int shared_memory = 0;              // set_steps whose device copy was the host memory
   int rendered = 0;
   int raise_at = -1;
 
@@ -133,6 +140,25 @@ TEST_CASE("the cache feeds the frame loop with per-frame stats", "[stream][strea
   CHECK(hidden >= 0.0);
   CHECK(hidden <= 1.0);
   CHECK(stats["totals"]["cache_load_ms"].get<double>() >= 4 * 3.0);
+}
+
+TEST_CASE("with a GPU level the renderer gets each step's host and device copies",
+          "[stream][stream_render]") {
+  const fs::path dir = fresh_dir("stream_loop_device");
+  RecordingLoader loads;
+  test::FakeDeviceLevel device(1ull << 30);
+  CachedStepSource source(
+      loads.loader(), 4,
+      {.host_capacity = 2 * 4096, .device_capacity = 2 * 4096, .device = &device});
+  StepPainter renderer;
+  const FrameLoopResult result =
+      run_frame_loop(tiny_scene(), options_for(dir, {0, 1, 1, 2, 3}), source, renderer);
+  CHECK(result.rendered == 5);
+  CHECK(renderer.steps == std::vector<int64_t>{0, 1, 1, 2, 3});
+  CHECK(renderer.device_steps == std::vector<int64_t>{0, 1, 2, 3});  // one set_step per step
+  CHECK(renderer.shared_memory == 0);
+  CHECK(device.uploads == 4);
+  CHECK(result.frames[2].cache->source == CacheLevel::l1);
 }
 
 TEST_CASE("with the cache an unreadable step fails its frames and the rest render",

@@ -19,6 +19,7 @@
 #include "render/cached_step_source.h"
 #include "render/frame_loop.h"
 #include "render/scene.h"
+#include "stream/cuda_device_level.h"
 #include "stream/store_loader.h"
 
 namespace {
@@ -112,8 +113,16 @@ int render(const RenderOptions& opt, const hv::CommonOptions& common) {
   // only for shading, KD stage 2 only for the single-pass method.
   const hv::StepNeeds needs{field, scene.lighting.enabled, scene.method == hv::Method::single_pass};
   // Steps come through the cache hierarchy (lib/stream): its thread reads the next frames'
-  // steps while this one renders. The GPU level joins once the CUDA frame renderer does.
+  // steps while this one renders and, with the CUDA backend, uploads them on its own stream
+  // into the GPU level (L1), whose copies the kernels read.
   hv::CacheSettings cache;
+  std::unique_ptr<hv::DeviceLevel> gpu_level;
+  if (opt.device == "cuda") {
+    std::string why;
+    gpu_level = hv::make_cuda_device_level(&why);
+    if (!gpu_level) hv::fail(hv::ExitCode::runtime, "--device cuda: {}", why);
+    cache.device = gpu_level.get();
+  }
   cache.host_capacity = cache_capacity(opt.host_cache, "--host-cache");
   cache.device_capacity = cache_capacity(opt.gpu_cache, "--gpu-cache");
   if (cache.device_capacity != 0 && opt.device != "cuda")
@@ -134,6 +143,15 @@ int render(const RenderOptions& opt, const hv::CommonOptions& common) {
                  hv::format_bytes(steps_cache->host_capacity()),
                  hv::format_bytes(counters.peak_host_bytes), counters.loads,
                  counters.host_evictions);
+    if (steps_cache->uses_device()) {
+      spdlog::info(
+          "cache: GPU {} (peak {}), {} uploads, {} evictions{}",
+          hv::format_bytes(steps_cache->device_capacity()),
+          hv::format_bytes(counters.peak_device_bytes), counters.uploads, counters.device_evictions,
+          counters.device_shrinks > 0
+              ? fmt::format(", shrunk {} times after out-of-memory", counters.device_shrinks)
+              : std::string());
+    }
   }
   if (result.interrupted_by != 0 && result.failed == 0) {
     spdlog::warn(

@@ -35,7 +35,8 @@ AcquiredStep CachedStepSource::acquire(int64_t frame, int64_t step) {
   out.load_s = lease.stats().wait_s;
   out.cache = lease.stats();
   if (!held_) held_ = std::make_shared<StepLease>(std::move(lease));
-  out.view = held_->view();
+  out.view = held_->host_view();
+  if (held_->on_device()) out.device_view = held_->view();
   out.owner = held_;
   return out;
 }

@@ -48,8 +48,10 @@ class CudaBackend {
   CudaBackend(const CudaBackend&) = delete;
   CudaBackend& operator=(const CudaBackend&) = delete;
 
-  // Uploads the step (spans point to host memory) in the chosen AMR storage.
-  void set_step(const StepView& host_step);
+  // Uploads the step (spans point to host memory) in the chosen AMR storage. With `resident`
+  // (the same step already on this device: the step cache's L1 copy, which must outlive its
+  // use here) nothing but the AMR storage is uploaded: the kernels read the resident arrays.
+  void set_step(const StepView& host_step, const StepView* resident = nullptr);
   // Renders with `host_params` (spans point to host memory; the step must be the one set).
   void render(const RenderParams& host_params, Method method, FrameImage& image);
 

@@ -254,7 +254,7 @@ FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& optio
       if (!renderer_ready || step.owner != held.owner) {
         renderer_ready = false;  // a failed set_step must not leave a stale step behind
         held = step;
-        renderer.set_step(step.view);
+        renderer.set_step(step.view, step.device_view ? &*step.device_view : nullptr);
         renderer_ready = true;
       }
       const CameraView camera = scene.camera_view(frame, options.domain);

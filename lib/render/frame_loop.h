@@ -30,7 +30,8 @@ namespace hv {
 struct AcquiredStep {
   int64_t step = -1;
   double time = 0.0;
-  StepView view;
+  StepView view;                        // host memory
+  std::optional<StepView> device_view;  // the same step in GPU memory (the cache's L1)
   std::shared_ptr<const void> owner;
   uint64_t bytes_read = 0;  // read from the store for this acquire (0: already resident)
   double load_s = 0.0;      // time spent getting the step (reading or waiting)
@@ -66,7 +67,9 @@ class DirectStepSource final : public StepSource {
 class FrameRenderer {
  public:
   virtual ~FrameRenderer() = default;
-  virtual void set_step(const StepView& step) = 0;
+  // `device_copy`: the step already in GPU memory (null when there is none); a CPU renderer
+  // ignores it.
+  virtual void set_step(const StepView& step, const StepView* device_copy) = 0;
   virtual FrameImage render(const CameraView& camera, const RenderSettings& settings) = 0;
 };
 

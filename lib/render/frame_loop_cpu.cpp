@@ -8,7 +8,7 @@ namespace {
 
 class CpuFrameRenderer final : public FrameRenderer {
  public:
-  void set_step(const StepView& step) override { renderer_.set_step(step); }
+  void set_step(const StepView& step, const StepView*) override { renderer_.set_step(step); }
   FrameImage render(const CameraView& camera, const RenderSettings& settings) override {
     return renderer_.render(camera, settings);
   }

@@ -9,7 +9,9 @@ namespace {
 class CudaFrameRenderer final : public FrameRenderer {
  public:
   explicit CudaFrameRenderer(const GpuOptions& options) { renderer_.use_cuda(options); }
-  void set_step(const StepView& step) override { renderer_.set_step(step); }
+  void set_step(const StepView& step, const StepView* device_copy) override {
+    renderer_.set_step(step, device_copy);
+  }
   FrameImage render(const CameraView& camera, const RenderSettings& settings) override {
     return renderer_.render(camera, settings);
   }

@@ -49,14 +49,15 @@ Renderer::~Renderer() = default;
 Renderer::Renderer(Renderer&&) noexcept = default;
 Renderer& Renderer::operator=(Renderer&&) noexcept = default;
 
-void Renderer::set_step(const StepView& step) {
+void Renderer::set_step(const StepView& step, const StepView* device_copy) {
   State& s = *state_;
 #ifdef HV_WITH_CUDA
   std::unique_ptr<CudaBackend> cuda = std::move(s.cuda);
   s = State{};
   s.cuda = std::move(cuda);
-  if (s.cuda) s.cuda->set_step(step);
+  if (s.cuda) s.cuda->set_step(step, device_copy);
 #else
+  (void)device_copy;
   s = State{};
 #endif
   s.step = step;

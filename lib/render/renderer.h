@@ -110,7 +110,10 @@ class Renderer {
 
   // Builds the per-step acceleration data (BVHs); every call rebuilds it, so call it once per
   // step. The step's buffers must outlive every render() and prepare() of it.
-  void set_step(const StepView& step);
+  // With the CUDA backend, `device_copy` (optional) is the same step already in GPU memory (the
+  // step cache's L1 copy; it must outlive the step's use): then only the AMR storage is
+  // uploaded. The host view is still needed: frames are prepared on the host.
+  void set_step(const StepView& step, const StepView* device_copy = nullptr);
   // Throws hv::Error(usage) for settings that cannot be rendered (fewer than 2 transfer-function
   // entries, tf_max <= tf_min, non-positive sampling rates, single-pass without KD-tree).
   FrameImage render(const CameraView& camera, const RenderSettings& settings);

@@ -18,7 +18,10 @@ void check_cuda(cudaError_t status, const char* what) {
   if (status == cudaSuccess) return;
   std::string message = fmt::format("CUDA call failed: {}: {} ({})", what, cudaGetErrorName(status),
                                     cudaGetErrorString(status));
-  if (status == cudaErrorMemoryAllocation) message += "; the GPU is out of memory";
+  if (status == cudaErrorMemoryAllocation) {
+    cudaGetLastError();  // not sticky: clear it so that the retry starts clean
+    throw DeviceOutOfMemory(message + "; the GPU is out of memory");
+  }
   throw Error(ExitCode::runtime, message);
 }
 

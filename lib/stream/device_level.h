@@ -18,10 +18,18 @@
 #include <memory>
 #include <string>
 
+#include "core/error.h"
 #include "kernels/step_view.h"
 #include "stream/packed_step.h"
 
 namespace hv {
+
+// What upload() or wait() throws when the device has no memory for the step: the cache then
+// shrinks its GPU level and retries (any other Error fails the step).
+class DeviceOutOfMemory : public Error {
+ public:
+  explicit DeviceOutOfMemory(const std::string& message) : Error(ExitCode::runtime, message) {}
+};
 
 class DeviceUpload {
  public:

@@ -63,6 +63,7 @@ StepLease::StepLease(StepLease&& other) noexcept
     : cache_(std::exchange(other.cache_, nullptr)),
       step_(other.step_),
       view_(other.view_),
+      host_view_(other.host_view_),
       stats_(other.stats_),
       time_(other.time_),
       field_(std::move(other.field_)),
@@ -75,6 +76,7 @@ StepLease& StepLease::operator=(StepLease&& other) noexcept {
     cache_ = std::exchange(other.cache_, nullptr);
     step_ = other.step_;
     view_ = other.view_;
+    host_view_ = other.host_view_;
     stats_ = other.stats_;
     time_ = other.time_;
     field_ = std::move(other.field_);
@@ -154,7 +156,9 @@ StepLease StepCache::acquire(int64_t step, int64_t position) {
   ++changes_;
   work_cv_.notify_one();
   Entry& entry = entries_[static_cast<size_t>(step)];
-  auto ready = [&] { return device_ ? entry.device != nullptr : entry.host != nullptr; };
+  // With a device a step is ready when both copies are resident: kernels read the device copy,
+  // the frame's preparation the host copy.
+  auto ready = [&] { return entry.host != nullptr && (!device_ || entry.device != nullptr); };
   StepLoadStats stats;
   stats.step = step;
   stats.source = ready() ? (device_ ? CacheLevel::l1 : CacheLevel::l2)
@@ -172,14 +176,14 @@ StepLease StepCache::acquire(int64_t step, int64_t position) {
   StepLease lease;
   lease.cache_ = this;
   lease.step_ = step;
-  // A lease holds only the copy of the level it pins, so that what it keeps alive is always
-  // inside that level's accounting.
+  // A lease pins the copies it holds (make_room skips steps with leases), so that what it keeps
+  // alive is always inside the levels' accounting.
+  lease.host_ = entry.host;
+  lease.host_view_ = entry.host->view();
+  lease.view_ = lease.host_view_;
   if (device_) {
     lease.device_ = entry.device;
     lease.view_ = entry.device->view();
-  } else {
-    lease.host_ = entry.host;
-    lease.view_ = entry.host->view();
   }
   lease.time_ = entry.time;
   lease.field_ = entry.field;
@@ -237,6 +241,11 @@ std::vector<int64_t> StepCache::host_resident() const {
   return steps;
 }
 
+uint64_t StepCache::device_capacity() const {
+  std::lock_guard lock(mutex_);
+  return device_capacity_;
+}
+
 std::vector<int64_t> StepCache::device_resident() const {
   std::lock_guard lock(mutex_);
   std::vector<int64_t> steps;
@@ -292,7 +301,7 @@ StepCache::Action StepCache::plan() {
     Entry& entry = entries_[static_cast<size_t>(step)];
     if (entry.failed || entry.loading || entry.uploading) return true;
     if (device_ != nullptr) {
-      if (entry.device) return true;
+      if (entry.device && entry.host) return true;
       if (entry.host) {
         if (device_blocked) return !host_blocked;
         if (entry.bytes > device_capacity_) {
@@ -351,7 +360,6 @@ bool StepCache::make_room(Level level, int64_t step, uint64_t bytes) {
   if (used + bytes <= capacity) return true;
   const uint64_t step_urgency = urgency(step);
   struct Candidate {
-    bool duplicate;  // a host copy of a step also in L1: worth the least
     uint64_t urgency;
     int64_t step;
   };
@@ -361,23 +369,17 @@ bool StepCache::make_room(Level level, int64_t step, uint64_t bytes) {
     const Entry& entry = entries_[i];
     const bool resident = host ? entry.host != nullptr : entry.device != nullptr;
     if (!resident) continue;
-    // A lease pins the level it reads from; an upload in flight reads the host copy.
-    const bool pinned =
-        host ? (entry.uploading || (device_ == nullptr && entry.leases > 0)) : entry.leases > 0;
+    // A lease pins both copies; an upload in flight reads the host copy.
+    const bool pinned = entry.leases > 0 || (host && entry.uploading);
     if (pinned) continue;
     const uint64_t candidate_urgency = urgency(static_cast<int64_t>(i));
-    // With a device, the L2 copy of a step already in L1 only saves a re-read should L1 drop
-    // it; L2 holds more of what is coming when it gives such copies up first.
-    const bool duplicate = host && entry.device != nullptr;
-    if (!duplicate && candidate_urgency <= step_urgency) continue;
-    candidates.push_back({duplicate, candidate_urgency, static_cast<int64_t>(i)});
+    if (candidate_urgency <= step_urgency) continue;
+    candidates.push_back({candidate_urgency, static_cast<int64_t>(i)});
     evictable += entry.bytes;
   }
   if (used + bytes > capacity + evictable) return false;
-  std::sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) {
-    if (a.duplicate != b.duplicate) return a.duplicate;
-    return a.urgency > b.urgency;
-  });
+  std::sort(candidates.begin(), candidates.end(),
+            [](const Candidate& a, const Candidate& b) { return a.urgency > b.urgency; });
   for (const Candidate& candidate : candidates) {
     if (used + bytes <= capacity) break;
     Entry& entry = entries_[static_cast<size_t>(candidate.step)];
@@ -476,15 +478,42 @@ void StepCache::do_upload(std::unique_lock<std::mutex>& lock, int64_t step) {
   const auto start = Clock::now();
   std::shared_ptr<DeviceUpload> device;
   std::string error;
+  bool out_of_memory = false;
   try {
     device = device_->upload(*host);
     device->wait();
+  } catch (const DeviceOutOfMemory& e) {
+    out_of_memory = true;
+    error = e.what();
   } catch (const std::exception& e) {
     error = fmt::format("step {}: upload to {} failed: {}", step, device_->name(), e.what());
   }
+  if (!error.empty()) device.reset();  // a failed upload frees what it took, before the retry
   const double upload_s = seconds_since(start);
   lock.lock();
   entry.uploading = false;
+  if (out_of_memory) {
+    device_used_ -= bytes;
+    // The GPU holds less than L1's capacity (other programs, fragmentation): L1 shrinks to what
+    // it holds now (at least this step) and the next plan evicts to fit and retries. With
+    // nothing else held, the step alone does not fit: it fails.
+    if (device_used_ == 0) {
+      fail_step(step, ExitCode::runtime,
+                fmt::format("step {} needs {} of GPU memory, and {} has no room for it even with "
+                            "nothing else cached: {}",
+                            step, format_bytes(bytes), device_->name(), error));
+      return;
+    }
+    const uint64_t shrunk = std::max(device_used_, bytes);
+    spdlog::warn(
+        "GPU cache: {} ran out of memory uploading step {} ({}); the GPU cache shrinks "
+        "from {} to {}",
+        device_->name(), step, format_bytes(bytes), format_bytes(device_capacity_),
+        format_bytes(shrunk));
+    device_capacity_ = shrunk;
+    ++counters_.device_shrinks;
+    return;
+  }
   if (!error.empty()) {
     device_used_ -= bytes;
     fail_step(step, ExitCode::runtime, error);

@@ -4,8 +4,10 @@
 // up by StepPriority: it reads the most urgent missing step through the loader, packs it into
 // one L2 buffer, and (with a device) uploads it through the DeviceLevel; it evicts the resident
 // step needed furthest in the future, never one in use, and only to make room for a step that
-// is needed sooner (with a device, an L2 copy of a step already in L1 goes first). acquire() waits
-// for its own step only (a condition per step state), never for the queue.
+// is needed sooner. With a device a step is served when it is in both levels (kernels read L1,
+// the frame's preparation L2). acquire() waits for its own step only (a condition per step
+// state), never for the queue. When the GPU runs out of memory below the L1 capacity, L1
+// shrinks to what it held and the upload is retried after evictions (device_shrinks counts it).
 //
 // Capacities are strict: bytes resident plus bytes reserved for a step being packed or
 // uploaded never exceed a level's capacity. A step whose packed size exceeds a level fails with
@@ -73,6 +75,7 @@ struct CacheCounters {
   uint64_t host_evictions = 0;
   uint64_t device_evictions = 0;
   uint64_t discarded_loads = 0;  // read, then found no room (a step larger than those before)
+  uint64_t device_shrinks = 0;   // the GPU ran out of memory below the L1 capacity: L1 shrank
   uint64_t host_bytes = 0;
   uint64_t device_bytes = 0;
   uint64_t peak_host_bytes = 0;
@@ -89,8 +92,10 @@ struct CacheEvent {
 
 class StepCache;
 
-// A step in use: while a lease lives, its step stays in the level it was served from. view()
-// is the device view when the cache has a device level, the host view otherwise.
+// A step in use: while a lease lives, its copies stay where they are. view() is the device view
+// when the cache has a device level, the host view otherwise; host_view() is always the host
+// copy, which a lease pins in both cases (the renderer prepares each frame on the host: the
+// camera's cell, the per-step bounding volume hierarchies).
 class StepLease {
  public:
   StepLease() = default;
@@ -102,6 +107,8 @@ class StepLease {
 
   int64_t step() const { return step_; }
   const StepView& view() const { return view_; }
+  const StepView& host_view() const { return host_view_; }
+  bool on_device() const { return device_ != nullptr; }
   const StepLoadStats& stats() const { return stats_; }
   double time() const { return time_; }                // the step's simulation time
   const std::string& field() const { return field_; }  // the variable its values hold
@@ -113,6 +120,7 @@ class StepLease {
   StepCache* cache_ = nullptr;
   int64_t step_ = -1;
   StepView view_;
+  StepView host_view_;
   StepLoadStats stats_;
   double time_ = 0.0;
   std::string field_;
@@ -140,7 +148,7 @@ class StepCache {
   const StepPriority& priority() const { return priority_; }
   bool uses_device() const { return device_ != nullptr; }
   uint64_t host_capacity() const { return host_capacity_; }
-  uint64_t device_capacity() const { return device_capacity_; }
+  uint64_t device_capacity() const;  // may shrink when the GPU runs out of memory
   CacheCounters counters() const;
   std::vector<CacheEvent> events() const;
   // Steps resident in L2 / L1 now, ascending.

@@ -8,6 +8,8 @@
 #include "core/error.h"
 #include "cuda_render_fixture.h"
 #include "render/gpu.h"
+#include "stream/cuda_device_level.h"
+#include "stream/step_cache.h"
 
 using namespace hv;
 
@@ -68,6 +70,37 @@ TEST_CASE("GPU images equal CPU images for every method and AMR storage", "[cuda
           CHECK(image.stats.max_layers == reference.stats.max_layers);
         }
       }
+    }
+  }
+}
+
+TEST_CASE("the GPU renders from the step cache's L1 copy", "[cuda][stream]") {
+  if (!have_gpu()) return;
+  std::string why;
+  auto level = make_cuda_device_level(&why);
+  REQUIRE(level != nullptr);
+  StepLoader loader = [](int64_t, LoadTimes&) { return test::render_fixture_step(); };
+  StepCache cache(loader, StepPriority::for_schedule({0}, 1), {}, level.get());
+  StepLease lease = cache.acquire_frame(0);
+  REQUIRE(lease.on_device());
+  const HostStep host = test::render_fixture_step();
+  const CameraView camera = test::fixture_camera(64);
+  for (Method method : {Method::multi_pass, Method::single_pass}) {
+    const RenderSettings settings = test::fixture_settings(method);
+    Renderer cpu;
+    cpu.set_step(host.view());
+    const FrameImage reference = cpu.render(camera, settings);
+    for (const char* storage : {"linear", "texture", "packed"}) {
+      INFO(method_name(method) << " / " << storage);
+      Renderer gpu;
+      gpu.use_cuda({storage, "per-pass"});
+      gpu.set_step(lease.host_view(), &lease.view());
+      // Over the resident copy only the AMR textures (and their patch table) are uploaded.
+      if (std::string(storage) == "linear") CHECK(gpu.gpu_times().device_bytes == 0);
+      const FrameImage image = gpu.render(camera, settings);
+      const double error = mse(image, reference);
+      CAPTURE(error);
+      CHECK(error < 1e-6);
     }
   }
 }
