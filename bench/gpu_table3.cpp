@@ -40,6 +40,9 @@
 #include "render/gpu.h"
 #include "render/renderer.h"
 #include "render/scene.h"
+#include "stream/cuda_device_level.h"
+#include "stream/step_cache.h"
+#include "stream/store_loader.h"
 #include "synth/turbine_series.h"
 
 namespace fs = std::filesystem;
@@ -116,6 +119,67 @@ struct Config {
   std::string launch;
 };
 
+// Issue 6's benchmark with the GPU level: frames over steps 0,1,2,0,1,2,... through a cache
+// that holds two steps in each level, so every frame needs a step read and uploaded while the
+// one before renders. Per frame: wall time, render time (set_step and render), and the load it
+// waited for; the goal is a steady wall time within 10% of max(render, load).
+nlohmann::json stream_run(const StoreReader& reader, const StepNeeds& needs,
+                          const RenderSettings& settings, const CameraView& camera, int frames,
+                          bool gpu) {
+  if (reader.step_count() < 3 || frames < 6)
+    fail(ExitCode::usage, "--stream-frames needs at least 6 frames and --steps 3 or more");
+  std::vector<int64_t> schedule;
+  for (int f = 0; f < frames; ++f) schedule.push_back(f % 3);
+  const StepLoader loader = make_store_loader(reader, needs);
+  LoadTimes probe;
+  const uint64_t step_bytes = packed_size(loader(0, probe));
+  std::unique_ptr<DeviceLevel> level = gpu ? make_cuda_device_level() : nullptr;
+  StepCache cache(loader, StepPriority::for_schedule(schedule, int64_t(reader.step_count())),
+                  {.host_capacity = 2 * step_bytes, .device_capacity = 2 * step_bytes},
+                  level.get());
+  Renderer renderer;
+  if (gpu) renderer.use_cuda({"texture", "per-pass"});
+  std::vector<double> wall_ms, render_ms, load_ms, wait_ms;
+  const auto run_start = Clock::now();
+  for (int f = 0; f < frames; ++f) {
+    const auto start = Clock::now();
+    StepLease lease = cache.acquire_frame(f);
+    const double waited = ms_since(start);
+    const auto render_start = Clock::now();
+    renderer.set_step(lease.host_view(), lease.on_device() ? &lease.view() : nullptr);
+    const FrameImage image = renderer.render(camera, settings);
+    render_ms.push_back(ms_since(render_start));
+    wall_ms.push_back(ms_since(start));
+    wait_ms.push_back(waited);
+    load_ms.push_back(lease.stats().load_s() * 1e3);
+    (void)image;
+  }
+  const double total = ms_since(run_start);
+  // The first frames fill the pipeline; the steady state is the rest.
+  const std::vector<double> steady_wall(wall_ms.begin() + 3, wall_ms.end());
+  const std::vector<double> steady_render(render_ms.begin() + 3, render_ms.end());
+  const std::vector<double> steady_load(load_ms.begin() + 3, load_ms.end());
+  const double bound = std::max(median(steady_render), median(steady_load));
+  nlohmann::json j{
+      {"frames", frames},
+      {"step_bytes", step_bytes},
+      {"level", gpu ? "L1 (GPU) over L2" : "L2 (host)"},
+      {"total_ms", total},
+      {"steady_wall_ms_median", median(steady_wall)},
+      {"steady_render_ms_median", median(steady_render)},
+      {"steady_load_ms_median", median(steady_load)},
+      {"steady_wait_ms_median", median(std::vector<double>(wait_ms.begin() + 3, wait_ms.end()))},
+      {"wall_over_max_render_load", median(steady_wall) / bound},
+      {"loads", cache.counters().loads},
+      {"uploads", cache.counters().uploads}};
+  std::fprintf(stderr,
+               "stream (%s): steady wall %.1f ms per frame, render %.1f, load %.1f: %.0f%% of "
+               "max(render, load)\n",
+               gpu ? "GPU" : "CPU", median(steady_wall), median(steady_render), median(steady_load),
+               100.0 * median(steady_wall) / bound);
+  return j;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -123,6 +187,7 @@ int main(int argc, char** argv) {
   std::string size_name = "tiny", dir, compress = "none", scene_path = "configs/turbine_orbit.toml";
   int image = 1024, frames = 5, check_size = 256, steps = 2, threads = 0;
   bool skip_cpu = false, preprocess_only = false;
+  int stream_frames = 0;
   app.add_option("--size", size_name)->check(CLI::IsMember({"tiny", "small", "large"}));
   app.add_option("--dir", dir, "Scratch directory for the store (replaced)")->required();
   app.add_option("--image", image)->check(CLI::Range(16, 8192));
@@ -134,6 +199,9 @@ int main(int argc, char** argv) {
   app.add_option("--compress", compress)->check(CLI::IsMember({"zstd", "none"}));
   app.add_option("--scene", scene_path);
   app.add_flag("--skip-cpu", skip_cpu, "No CPU comparison (GPU render times only)");
+  app.add_option("--stream-frames", stream_frames,
+                 "Animation through the cache (L2 and L1 of two steps) over steps 0,1,2,0,...: "
+                 "wall time per frame against render and load (0: none; needs --steps 3)");
   app.add_flag("--preprocess-only", preprocess_only, "Stop after Table 2 (keeps the store)");
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(spdlog::level::warn);
@@ -310,6 +378,10 @@ int main(int argc, char** argv) {
                    row.value("mse_vs_cpu", -1.0));
       out["runs"].push_back(row);
     }
+    if (stream_frames > 0)
+      out["stream"] =
+          stream_run(reader, StepNeeds{field, shading, false}, settings_for(Method::multi_pass),
+                     camera, stream_frames, bool(gpu));
     std::printf("%s\n", out.dump(1).c_str());
   } catch (const Error& e) {
     std::fprintf(stderr, "bench_gpu_table3: %s\n", e.what());
