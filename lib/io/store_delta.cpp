@@ -3,49 +3,72 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <unordered_map>
+
+#include <tbb/parallel_sort.h>
 
 #include "core/error.h"
+#include "core/parallel.h"
 
 namespace hv {
 
 namespace {
 
-// Hash of a fixed run of int32 ids (tets: 4, boundary triangles: 3 + tet).
+// A fixed run of int32 ids (tets: 4, boundary triangles: 3 + tet) and where it was.
 struct IdsKey {
   int32_t ids[4];
-  bool operator==(const IdsKey& o) const { return std::memcmp(ids, o.ids, sizeof ids) == 0; }
+  uint32_t index;
 };
-struct IdsKeyHash {
-  size_t operator()(const IdsKey& k) const {
-    uint64_t h = 1469598103934665603ull;
-    for (int32_t id : k.ids) {
-      h ^= static_cast<uint32_t>(id);
-      h *= 1099511628211ull;
-    }
-    return static_cast<size_t>(h ^ (h >> 29));
+bool key_less(const IdsKey& a, const IdsKey& b) {
+  for (int i = 0; i < 4; ++i) {
+    if (a.ids[i] != b.ids[i]) return a.ids[i] < b.ids[i];
   }
-};
-IdsKey key_of(const Tet& t) {
-  return {{t.v[0], t.v[1], t.v[2], t.v[3]}};
+  return a.index < b.index;
 }
-IdsKey key_of(const BoundaryTriangle& b) {
-  return {{b.v[0], b.v[1], b.v[2], b.tet}};
+bool same_ids(const IdsKey& a, const IdsKey& b) {
+  return std::memcmp(a.ids, b.ids, sizeof a.ids) == 0;
+}
+IdsKey key_of(const Tet& t, size_t i) {
+  return {{t.v[0], t.v[1], t.v[2], t.v[3]}, static_cast<uint32_t>(i)};
+}
+IdsKey key_of(const BoundaryTriangle& b, size_t i) {
+  return {{b.v[0], b.v[1], b.v[2], b.tet}, static_cast<uint32_t>(i)};
 }
 
-// For each step element the index of the equal base element, -1 if none (first match wins,
-// a base element is matched once).
+template <typename T>
+std::vector<IdsKey> sorted_keys(const std::vector<T>& items) {
+  std::vector<IdsKey> keys(items.size());
+  parallel_for(0, int64_t(items.size()), [&](int64_t i) { keys[i] = key_of(items[i], i); });
+  tbb::parallel_sort(keys.begin(), keys.end(), key_less);
+  return keys;
+}
+
+// For each step element the index of the equal base element, -1 if none: for each distinct
+// element its first step occurrence gets its first base occurrence (valid meshes have no
+// repeats). Sorting both sides and merging is several times faster than hashing millions of
+// elements, and parallel.
 template <typename T>
 std::vector<int64_t> match(const std::vector<T>& base, const std::vector<T>& step) {
-  std::unordered_map<IdsKey, int64_t, IdsKeyHash> index;
-  index.reserve(base.size() * 2);
-  for (size_t i = 0; i < base.size(); ++i) index.emplace(key_of(base[i]), int64_t(i));
+  HV_CHECK(base.size() < (1ull << 32) && step.size() < (1ull << 32));
   std::vector<int64_t> step_to_base(step.size(), -1);
-  for (size_t i = 0; i < step.size(); ++i) {
-    auto it = index.find(key_of(step[i]));
-    if (it != index.end()) {
-      step_to_base[i] = it->second;
-      index.erase(it);
+  // The common case (a block whose topology did not change) needs no sort; repeats, which a
+  // valid mesh has not, would then be matched in place (any matching rebuilds the same step).
+  if (base.size() == step.size() &&
+      std::memcmp(base.data(), step.data(), base.size() * sizeof(T)) == 0) {
+    for (size_t i = 0; i < step.size(); ++i) step_to_base[i] = int64_t(i);
+    return step_to_base;
+  }
+  const std::vector<IdsKey> a = sorted_keys(base), b = sorted_keys(step);
+  size_t i = 0, j = 0;
+  while (i < a.size() && j < b.size()) {
+    if (same_ids(a[i], b[j])) {
+      step_to_base[b[j].index] = a[i].index;
+      const IdsKey& k = a[i];
+      while (i < a.size() && same_ids(a[i], k)) ++i;
+      while (j < b.size() && same_ids(b[j], k)) ++j;
+    } else if (key_less(a[i], b[j])) {
+      ++i;
+    } else {
+      ++j;
     }
   }
   return step_to_base;
