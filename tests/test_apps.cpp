@@ -1,45 +1,24 @@
 // The four tools answer --help and --version, and a usage error exits 2.
-#include <sys/wait.h>
-
-#include <cstdio>
 #include <cstdlib>
 #include <string>
 
 #include <catch2/catch.hpp>
 
-namespace {
+#include "tool_run.h"
 
-struct Run {
-  int code;
-  std::string output;
-};
-
-Run run_tool(const std::string& tool, const std::string& args) {
-  const char* bin = std::getenv("HV_BIN_DIR");
-  const std::string dir = bin != nullptr ? bin : std::string(HV_TEST_BINARY_DIR) + "/bin";
-  const std::string command = dir + "/" + tool + " " + args + " 2>&1";
-  std::FILE* pipe = popen(command.c_str(), "r");
-  REQUIRE(pipe != nullptr);
-  std::string output;
-  char buffer[4096];
-  size_t n = 0;
-  while ((n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0) output.append(buffer, n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
-}
-
-}  // namespace
+using hv::test::run_tool;
+using hv::test::ToolRun;
 
 TEST_CASE("every tool answers --help, --version and usage errors", "[apps]") {
   for (const char* tool : {"hv-preprocess", "hv-render", "hv-inspect", "hv-synth"}) {
     INFO(tool);
-    const Run help = run_tool(tool, "--help");
+    const ToolRun help = run_tool(tool, "--help");
     CHECK(help.code == 0);
     CHECK(help.output.find("--log-file") != std::string::npos);
-    const Run version = run_tool(tool, "--version");
+    const ToolRun version = run_tool(tool, "--version");
     CHECK(version.code == 0);
     CHECK(version.output.find(std::string(tool) + " (hv) ") != std::string::npos);
-    const Run bad = run_tool(tool, "--no-such-flag");
+    const ToolRun bad = run_tool(tool, "--no-such-flag");
     CHECK(bad.code == 2);
     CHECK(bad.output.find("--no-such-flag") != std::string::npos);
   }
@@ -48,7 +27,7 @@ TEST_CASE("every tool answers --help, --version and usage errors", "[apps]") {
 TEST_CASE("hv-render --device cuda without a GPU is a clear runtime error", "[apps][cuda]") {
   // On a GPU machine this case has nothing to check: the [cuda] runner covers the backend.
   if (std::system("nvidia-smi -L > /dev/null 2>&1") == 0) return;
-  const Run run =
+  const ToolRun run =
       run_tool("hv-render", "no-such-store.hvs -o /tmp/hv_no_frames/f.%04d.png --device cuda");
   CHECK(run.code != 0);
   CHECK((run.output.find("no usable CUDA device") != std::string::npos ||

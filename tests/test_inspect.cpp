@@ -1,8 +1,6 @@
 // hv-inspect: the summary and --json agree with what was written; --verify passes on a fresh
 // store and exits 4 naming the file and section for each kind of damage; the slice of a linear
 // field has the expected values and colours.
-#include <sys/wait.h>
-
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -16,29 +14,17 @@
 #include "io/inspect_slice.h"
 #include "io/store_reader.h"
 #include "store_fixture.h"
+#include "tool_run.h"
 
 using namespace hv;
 namespace fs = std::filesystem;
 
 namespace {
 
-struct ToolRun {
-  int code;
-  std::string output;
-};
+using hv::test::ToolRun;
 
 ToolRun inspect(const std::string& args) {
-  const char* bin = std::getenv("HV_BIN_DIR");
-  const std::string dir = bin != nullptr ? bin : std::string(HV_TEST_BINARY_DIR) + "/bin";
-  const std::string command = dir + "/hv-inspect " + args + " 2>&1";
-  std::FILE* pipe = popen(command.c_str(), "r");
-  REQUIRE(pipe != nullptr);
-  std::string output;
-  char buffer[4096];
-  size_t n = 0;
-  while ((n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0) output.append(buffer, n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+  return hv::test::run_tool("hv-inspect", args);
 }
 
 void flip_byte(const std::string& path, uint64_t offset) {

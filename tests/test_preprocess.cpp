@@ -3,7 +3,6 @@
 // The store must reproduce what preprocess_step computes from each imported step, bit for bit;
 // an interrupted run (an injected failure, or a real SIGKILL of the tool) that is resumed must
 // give the same files as an uninterrupted one.
-#include <sys/wait.h>
 #include <vtkAMRBox.h>
 #include <vtkCellArray.h>
 #include <vtkCellData.h>
@@ -30,6 +29,7 @@
 #include "io/store_reader.h"
 #include "io/vtk_series.h"
 #include "store_fixture.h"
+#include "tool_run.h"
 
 using namespace hv;
 namespace fs = std::filesystem;
@@ -186,24 +186,11 @@ bool same_bytes(const std::vector<T>& x, const std::vector<T>& y) {
   return x.size() == y.size() && std::memcmp(x.data(), y.data(), x.size() * sizeof(T)) == 0;
 }
 
-struct ToolRun {
-  int code;
-  std::string output;
-};
+using hv::test::ToolRun;
 
+// hv-preprocess with `env` (VAR=value assignments) in its environment.
 ToolRun run_tool(const std::string& env, const std::string& args) {
-  const char* bin = std::getenv("HV_BIN_DIR");
-  const std::string dir = bin != nullptr ? bin : std::string(HV_TEST_BINARY_DIR) + "/bin";
-  const std::string command = env + " " + dir + "/hv-preprocess " + args + " 2>&1";
-  std::FILE* pipe = popen(command.c_str(), "r");
-  REQUIRE(pipe != nullptr);
-  std::string output;
-  char buffer[4096];
-  size_t n = 0;
-  while ((n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0) output.append(buffer, n);
-  const int status = pclose(pipe);
-  // A shell reports a child killed by signal S as exit status 128 + S.
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+  return hv::test::run_tool("hv-preprocess", args, env);
 }
 
 }  // namespace

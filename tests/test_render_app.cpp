@@ -15,18 +15,14 @@
 #include "core/error.h"
 #include "io/image_output.h"
 #include "render/frame_loop.h"
+#include "tool_run.h"
 
 using namespace hv;
 namespace fs = std::filesystem;
 
 namespace {
 
-fs::path fresh_dir(const std::string& name) {
-  const fs::path dir = fs::path(HV_TEST_BINARY_DIR) / "test_out" / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
+using hv::test::fresh_dir;
 
 // Step s has values in [s, 2s + 1] and time 0.5 s; the steps in `broken` cannot be read.
 HostStep make_step(int64_t step) {
@@ -298,33 +294,15 @@ TEST_CASE("when no frame can be produced the run exits with the failure's code",
 
 // ---- hv-render end to end on a tiny store (tests/store_fixture.h) ----------------------------
 
-#include <sys/wait.h>
-
-#include <cstdio>
-#include <cstdlib>
-
 #include "io/store_reader.h"
 #include "store_fixture.h"
 
 namespace {
 
-struct ToolRun {
-  int code;
-  std::string output;
-};
+using hv::test::ToolRun;
 
 ToolRun run_render(const std::string& args) {
-  const char* bin = std::getenv("HV_BIN_DIR");
-  const std::string dir = bin != nullptr ? bin : std::string(HV_TEST_BINARY_DIR) + "/bin";
-  const std::string command = dir + "/hv-render " + args + " 2>&1";
-  std::FILE* pipe = popen(command.c_str(), "r");
-  REQUIRE(pipe != nullptr);
-  std::string output;
-  char buffer[4096];
-  size_t n = 0;
-  while ((n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0) output.append(buffer, n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+  return hv::test::run_tool("hv-render", args);
 }
 
 nlohmann::json read_json(const fs::path& path) {

@@ -7,8 +7,6 @@
 #include <unistd.h>
 
 #include <chrono>
-#include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -21,6 +19,7 @@
 
 #include "io/image_output.h"
 #include "store_fixture.h"
+#include "tool_run.h"
 
 extern char** environ;
 
@@ -29,34 +28,15 @@ namespace fs = std::filesystem;
 
 namespace {
 
-fs::path fresh_dir(const std::string& name) {
-  const fs::path dir = fs::path(HV_TEST_BINARY_DIR) / "test_out" / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
+using hv::test::fresh_dir;
+using hv::test::ToolRun;
 
 std::string tool_path() {
-  const char* bin = std::getenv("HV_BIN_DIR");
-  const std::string dir = bin != nullptr ? bin : std::string(HV_TEST_BINARY_DIR) + "/bin";
-  return dir + "/hv-render";
+  return hv::test::tool_path("hv-render");
 }
 
-struct ToolRun {
-  int code;
-  std::string output;
-};
-
 ToolRun run_render(const std::string& args) {
-  const std::string command = tool_path() + " " + args + " 2>&1";
-  std::FILE* pipe = popen(command.c_str(), "r");
-  REQUIRE(pipe != nullptr);
-  std::string output;
-  char buffer[4096];
-  size_t n = 0;
-  while ((n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0) output.append(buffer, n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+  return hv::test::run_tool("hv-render", args);
 }
 
 nlohmann::json read_json(const fs::path& path) {

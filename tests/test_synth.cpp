@@ -1,8 +1,6 @@
 // hv-synth: the turbine case is valid, conforming, deterministic, blanks a few cells per step
 // without touching the points, re-grids its AMR around the vortices, and what it writes
 // through VTK imports back identical.
-#include <sys/wait.h>
-
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
@@ -17,35 +15,21 @@
 #include "mesh/cell_types.h"
 #include "synth/amr_regrid.h"
 #include "synth/turbine_series.h"
+#include "tool_run.h"
 
 namespace fs = std::filesystem;
 using namespace hv;
 
 namespace {
 
+using hv::test::ToolRun;
+
 std::string scratch_dir(const std::string& name) {
-  const fs::path dir = fs::path(HV_TEST_BINARY_DIR) / "test_scratch" / ("synth_" + name);
-  fs::remove_all(dir);
-  return dir.string();
+  return hv::test::fresh_dir("synth_" + name).string();
 }
 
-struct ToolRun {
-  int code;
-  std::string output;
-};
-
 ToolRun run_synth(const std::string& args) {
-  const char* bin = std::getenv("HV_BIN_DIR");
-  const std::string dir = bin != nullptr ? bin : std::string(HV_TEST_BINARY_DIR) + "/bin";
-  const std::string command = dir + "/hv-synth " + args + " 2>&1";
-  std::FILE* pipe = popen(command.c_str(), "r");
-  REQUIRE(pipe != nullptr);
-  std::string output;
-  char buffer[4096];
-  size_t n = 0;
-  while ((n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0) output.append(buffer, n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+  return hv::test::run_tool("hv-synth", args);
 }
 
 std::map<int, uint64_t> type_counts(const NearBodyBlock& block) {
