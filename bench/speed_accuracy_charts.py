@@ -19,6 +19,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 MIN_PSNR_DB = 40.0  # the accuracy a default must reach (issue 9)
+# Every configuration passes 40 dB on the synthetic turbine, so the default is chosen with a
+# second bar as well: at most this share of pixels visibly different (one 8-bit level).
+MAX_VISIBLE_SHARE = 0.01
 ERROR_SWEEPS = ("default", "amr_sampling", "preintegration", "kd_leaf", "amr_storage")
 METHOD_COLOURS = {"single": "tab:blue", "multi": "tab:orange", "reference": "tab:gray"}
 SWEEP_MARKERS = {"default": "*", "amr_sampling": "o", "preintegration": "s", "kd_leaf": "^",
@@ -108,12 +111,30 @@ def is_default(config, defaults):
             and not config.get("amr_storage"))
 
 
+def fastest_on_front(configs, max_visible=1.0):
+    """The fastest configuration on the front that reaches MIN_PSNR_DB with at most
+    `max_visible` of its pixels visibly different; None if there is none."""
+    good = [c for c in configs if c["front"] and c["psnr_db"] >= MIN_PSNR_DB
+            and c["visible_share"] <= max_visible]
+    return min(good, key=lambda c: c["ms"]) if good else None
+
+
 def choose_default(configs):
-    """The fastest configuration on the front that reaches MIN_PSNR_DB; else the most accurate."""
-    good = [c for c in configs if c["front"] and c["psnr_db"] >= MIN_PSNR_DB]
-    if good:
-        return min(good, key=lambda c: c["ms"])
-    return max(configs, key=lambda c: c["psnr_db"]) if configs else None
+    """The default chosen from the front: the fastest front configuration at MIN_PSNR_DB and
+    MAX_VISIBLE_SHARE; else the fastest at MIN_PSNR_DB; else the most accurate."""
+    chosen = fastest_on_front(configs, MAX_VISIBLE_SHARE) or fastest_on_front(configs)
+    if chosen is None and configs:
+        chosen = max(configs, key=lambda c: c["psnr_db"])
+    return chosen
+
+
+def dominating(config, configs):
+    """The configurations at least as fast and as accurate as `config` (one of them strictly),
+    fastest first: empty when it is on the front."""
+    return sorted((o for o in configs if o is not config and o["ms"] <= config["ms"]
+                   and o["psnr_db"] >= config["psnr_db"]
+                   and (o["ms"] < config["ms"] or o["psnr_db"] > config["psnr_db"])),
+                  key=lambda o: o["ms"])
 
 
 def pareto_chart(doc, configs, chosen, path):
@@ -128,7 +149,8 @@ def pareto_chart(doc, configs, chosen, path):
             color="black", linewidth=1, zorder=2, label="Pareto front")
     ax.axhline(MIN_PSNR_DB, color="tab:red", linestyle=":", linewidth=1, label=f"{MIN_PSNR_DB:g} dB")
     if chosen:
-        ax.annotate("chosen default", (chosen["ms"], chosen["psnr_db"]), textcoords="offset points",
+        ax.annotate("chosen from the front", (chosen["ms"], chosen["psnr_db"]),
+                    textcoords="offset points",
                     xytext=(10, -18), arrowprops={"arrowstyle": "->"}, fontsize=8)
     for method, colour in METHOD_COLOURS.items():
         if method != "reference":
@@ -271,16 +293,24 @@ def tables(doc, configs, chosen, kd, image_rows, data_rows):
         lines.append(f"| {name} | {c['ms']:.1f} | {c['rmse']:.2e} | {c['psnr_db']:.1f} | "
                      f"{pct(c['visible_share'])} | {pct(c['under_count_share'])} | {mark} |")
     lines += ["", "## The default from the front", ""]
-    if chosen:
-        lines.append(f"Fastest configuration on the front with PSNR >= {MIN_PSNR_DB:g} dB: "
-                     f"**{describe(chosen)}**, {chosen['ms']:.1f} ms/frame, "
-                     f"PSNR {chosen['psnr_db']:.1f} dB, {pct(chosen['visible_share'])} of pixels "
-                     "visibly different.")
+    for label, c in ((f"PSNR >= {MIN_PSNR_DB:g} dB", fastest_on_front(configs)),
+                     (f"PSNR >= {MIN_PSNR_DB:g} dB and at most {pct(MAX_VISIBLE_SHARE)} of pixels "
+                      "visibly different", fastest_on_front(configs, MAX_VISIBLE_SHARE))):
+        lines.append(f"- fastest on the front with {label}: " + (
+            f"**{describe(c)}**, {c['ms']:.1f} ms/frame, PSNR {c['psnr_db']:.1f} dB, "
+            f"{pct(c['visible_share'])} visibly different" if c else "none") +
+            (" (the chosen default, marked on the chart)." if c is not None and c is chosen else "."))
     for c in configs:
         if is_default(c, doc["defaults"]):
-            lines.append(f"- current default, {c['method']}-pass: {c['ms']:.1f} ms/frame, "
-                         f"PSNR {c['psnr_db']:.1f} dB, visible {pct(c['visible_share'])}, "
-                         f"under-counted {pct(c['under_count_share'])}.")
+            better = dominating(c, configs)
+            standing = ("on the front" if not better else
+                        f"not on the front: {len(better)} configuration(s) at least as fast and "
+                        f"as accurate, the fastest {describe(better[0])} "
+                        f"({better[0]['ms']:.1f} ms/frame, {better[0]['psnr_db']:.1f} dB)")
+            lines.append(f"- current default, {c['method']}-pass (the `*`): {c['ms']:.1f} "
+                         f"ms/frame, PSNR {c['psnr_db']:.1f} dB, visible "
+                         f"{pct(c['visible_share'])}, under-counted "
+                         f"{pct(c['under_count_share'])}; {standing}.")
     lines += ["", "## KD-tree size (Figure 5, single-pass)", "",
               "| leaf cells | KD nodes | KD bytes | load ms | render ms/frame | PSNR dB |",
               "|---|---|---|---|---|---|"]
@@ -295,16 +325,17 @@ def tables(doc, configs, chosen, kd, image_rows, data_rows):
               "|---|---|---|---|"]
     for (m, t), r in sorted(data_rows.items()):
         lines.append(f"| {m} | {r['case']} | {t} | {r['render_ms']:.1f} |")
-    u = doc.get("reentry_u")
-    lines += ["", "## Single-pass cell location behind a re-entrant boundary", ""]
-    if u:
-        lines.append(f"The re-entrant U of the test suite: single-pass leaves {u['under']} of "
-                     f"{u['covered']} covered pixels ({pct(u['under'] / max(1, u['covered']))}) "
-                     f"under-counted, PSNR {u['psnr_db']:.1f} dB against the exact multi-pass.")
+    u = doc["reentry_u"]  # the driver stops rather than write results without it
+    lines += ["", "## Single-pass cell location behind a re-entrant boundary", "",
+              "| where | covered pixels | under-counted | share | PSNR dB |", "|---|---|---|---|---|",
+              f"| the test suite's re-entrant U (32x32, against exact multi-pass; off by > 2e-4) | "
+              f"{u['covered']} | {u['under']} | {pct(u['under'] / max(1, u['covered']))} | "
+              f"{u['psnr_db']:.1f} |"]
     for c in configs:
-        if is_default(c, doc["defaults"]) and c["method"] == "single":
-            lines.append(f"On this case at the default settings single-pass under-counts "
-                         f"{pct(c['under_count_share'])} of the covered pixels.")
+        if is_default(c, doc["defaults"]):
+            lines.append(f"| the {doc['case']} turbine, {c['method']}-pass at the defaults (against "
+                         f"the reference; alpha short by > 0.02) | | | "
+                         f"{pct(c['under_count_share'])} | {c['psnr_db']:.1f} |")
     bad = sum(c["bound_hits"] for c in configs), sum(c["nan_pixels"] for c in configs)
     lines += ["", f"Walk-bound hits over all points: {bad[0]}; NaN pixels: {bad[1]}.", ""]
     return "\n".join(lines)
