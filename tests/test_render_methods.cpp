@@ -157,6 +157,7 @@ TEST_CASE("non-convex boundary with re-entry: multi-pass exact, single-pass's mi
   int over = 0;
   const int single_wrong = count_wrong(single, cam, cubes, 2e-4, nullptr, &over);
   const double single_psnr = psnr(single, multi);
+  // bench/speed_accuracy runs this test and reads this line (REENTRY_REPORT): keep its wording.
   WARN("single-pass on the re-entrant U: " << single_wrong << " of " << covered
                                            << " pixels under-counted, PSNR " << single_psnr
                                            << " dB against the exact multi-pass");
