@@ -10,18 +10,13 @@
 
 #include "core/error.h"
 #include "io/image_output.h"
+#include "tool_run.h"
 
 namespace fs = std::filesystem;
 using namespace hv;
+using hv::test::fresh_dir;
 
 namespace {
-
-fs::path fresh_dir(const std::string& name) {
-  const fs::path dir = fs::path(HV_TEST_BINARY_DIR) / "test_out" / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
 
 size_t file_count(const fs::path& dir) {
   size_t count = 0;

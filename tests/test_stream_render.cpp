@@ -16,18 +16,13 @@
 #include "render/frame_loop.h"
 #include "stream/interrupt.h"
 #include "test_stream_fakes.h"
+#include "tool_run.h"
 
 using namespace hv;
+using hv::test::fresh_dir;
 namespace fs = std::filesystem;
 
 namespace {
-
-fs::path fresh_dir(const std::string& name) {
-  const fs::path dir = fs::path(HV_TEST_BINARY_DIR) / "test_out" / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
 
 // Paints each frame with its step (make_fake_step: every value equals the step), so the test
 // sees which step each frame was given; optionally raises a signal while rendering one frame.

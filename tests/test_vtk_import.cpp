@@ -31,18 +31,16 @@
 #include "core/error.h"
 #include "io/vtk_series.h"
 #include "mesh/cell_geometry.h"
+#include "tool_run.h"
 
 namespace fs = std::filesystem;
 using namespace hv;
 
 namespace {
 
-// A fresh directory under the build tree for one test case.
+// A fresh directory under the build tree for one test case, with a trailing slash.
 std::string scratch_dir(const std::string& name) {
-  const fs::path dir = fs::path(HV_TEST_BINARY_DIR) / "test_scratch" / ("vtk_import_" + name);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir.string() + "/";
+  return test::fresh_dir("vtk_import_" + name).string() + "/";
 }
 
 enum class Mode { appended, raw, ascii, binary };
