@@ -131,8 +131,12 @@ nlohmann::json stream_run(const StoreReader& reader, const StepNeeds& needs,
   std::vector<int64_t> schedule;
   for (int f = 0; f < frames; ++f) schedule.push_back(f % 3);
   const StepLoader loader = make_store_loader(reader, needs);
-  LoadTimes probe;
-  const uint64_t step_bytes = packed_size(loader(0, probe));
+  // Room for two of the largest step (steps differ a little: blanking, AMR re-gridding).
+  uint64_t step_bytes = 0;
+  for (int64_t step = 0; step < 3; ++step) {
+    LoadTimes probe;
+    step_bytes = std::max(step_bytes, packed_size(loader(step, probe)));
+  }
   std::unique_ptr<DeviceLevel> level = gpu ? make_cuda_device_level() : nullptr;
   StepCache cache(loader, StepPriority::for_schedule(schedule, int64_t(reader.step_count())),
                   {.host_capacity = 2 * step_bytes, .device_capacity = 2 * step_bytes},

@@ -66,8 +66,21 @@ class CellLookup {
     }
   }
 
+  // The last patch found on each level: neighbouring ghost cells mostly lie in the same patch,
+  // and patches of one level are disjoint, so checking it first gives the same answer faster.
+  using Hint = std::vector<int32_t>;
+  Hint make_hint() const { return Hint(levels_.size(), -1); }
+
   // The patch of `level` holding cell `idx`, or -1.
-  int32_t patch_at(int32_t level, const int32_t idx[3]) const {
+  int32_t patch_at(int32_t level, const int32_t idx[3], Hint& hint) const {
+    int32_t& last = hint[static_cast<size_t>(level)];
+    if (last >= 0 && box_holds(amr_.patches[static_cast<size_t>(last)].box, idx)) return last;
+    const int32_t p = find_patch(level, idx);
+    if (p >= 0) last = p;
+    return p;
+  }
+
+  int32_t find_patch(int32_t level, const int32_t idx[3]) const {
     const Level& l = levels_[static_cast<size_t>(level)];
     const auto it = l.buckets.find(
         key(floor_div(idx[0], l.bucket), floor_div(idx[1], l.bucket), floor_div(idx[2], l.bucket)));
@@ -86,18 +99,18 @@ class CellLookup {
     return data_[static_cast<size_t>(p)][i + dims[0] * (j + int64_t(dims[1]) * k)];
   }
 
-  double value(int32_t level, const int32_t in[3]) const {
+  double value(int32_t level, const int32_t in[3], Hint& hint) const {
     const Level& l = levels_[static_cast<size_t>(level)];
     int32_t idx[3];
     for (int a = 0; a < 3; ++a) idx[a] = std::clamp(in[a], l.domain.lo[a], l.domain.hi[a]);
-    const int32_t p = patch_at(level, idx);
+    const int32_t p = patch_at(level, idx, hint);
     if (p >= 0) return patch_value(p, idx);
     if (level > 0) {
       // The fine cell's centre in the coarser level's index space (cell centres at i + 0.5).
       const int32_t r = amr_.refinement_ratios[static_cast<size_t>(level - 1)];
       double centre[3];
       for (int a = 0; a < 3; ++a) centre[a] = (idx[a] + 0.5) / r;
-      return interpolate(level - 1, centre);
+      return interpolate(level - 1, centre, hint);
     }
     return nearest_level0(idx);
   }
@@ -116,7 +129,7 @@ class CellLookup {
     return u(x) | (u(y) << 21) | (u(z) << 42);
   }
 
-  double interpolate(int32_t level, const double centre[3]) const {
+  double interpolate(int32_t level, const double centre[3], Hint& hint) const {
     int32_t base[3];
     double t[3];
     for (int a = 0; a < 3; ++a) {
@@ -133,7 +146,7 @@ class CellLookup {
         idx[a] = base[a] + bit;
         w *= bit ? t[a] : 1.0 - t[a];
       }
-      if (w != 0.0) sum += w * value(level, idx);
+      if (w != 0.0) sum += w * value(level, idx, hint);
     }
     return sum;
   }
@@ -255,6 +268,7 @@ std::vector<float> gather_patch_samples(const AmrHierarchy& amr,
     const AmrPatchView& view = layout[p];
     const int32_t cells[3] = {view.dims[0] - 2, view.dims[1] - 2, view.dims[2] - 2};
     float* out = samples.data() + view.offset;
+    CellLookup::Hint hint = lookup.make_hint();
     for (int32_t k = 0; k < view.dims[2]; ++k)
       for (int32_t j = 0; j < view.dims[1]; ++j)
         for (int32_t i = 0; i < view.dims[0]; ++i) {
@@ -268,7 +282,7 @@ std::vector<float> gather_patch_samples(const AmrHierarchy& amr,
                 data[p][(i - 1) + int64_t(cells[0]) * ((j - 1) + int64_t(cells[1]) * (k - 1))];
             continue;
           }
-          out[slot] = static_cast<float>(lookup.value(patch.level, idx));
+          out[slot] = static_cast<float>(lookup.value(patch.level, idx, hint));
         }
   });
   return samples;
