@@ -27,18 +27,6 @@ uint64_t size_on_disk(const std::string& path) {
   return ec ? 0 : static_cast<uint64_t>(size);
 }
 
-const char* mode_name(PositionMode mode) {
-  switch (mode) {
-    case PositionMode::same:
-      return "same";
-    case PositionMode::rigid:
-      return "rigid";
-    case PositionMode::explicit_positions:
-      return "explicit";
-  }
-  return "?";
-}
-
 // Depth of every node from the root (children after parents, so one forward pass).
 std::vector<int> node_depths(const std::vector<KdNode>& nodes) {
   std::vector<int> depth(nodes.size(), -1);
@@ -158,7 +146,7 @@ json inspect_step(const StoreReader& reader, size_t step) {
                   {"steiner_points", b.vertices - b.source_points},
                   {"tets", b.tets},
                   {"boundary_triangles", b.boundary_triangles},
-                  {"positions", mode_name(b.position_mode)},
+                  {"positions", position_mode_name(b.position_mode)},
                   {"topology", b.topology_mode == TopologyMode::delta ? "delta" : "full"},
                   {"removed_tets", b.removed_tets},
                   {"added_tets", b.added_tets},

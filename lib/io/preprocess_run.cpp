@@ -33,18 +33,6 @@ double seconds_since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-const char* position_mode_name(PositionMode mode) {
-  switch (mode) {
-    case PositionMode::same:
-      return "same";
-    case PositionMode::rigid:
-      return "rigid";
-    case PositionMode::explicit_positions:
-      return "moved";
-  }
-  return "?";
-}
-
 }  // namespace
 
 PreprocessReport preprocess_source(const StepSource& source, const PreprocessOptions& options) {

@@ -6,6 +6,18 @@
 
 namespace hv {
 
+const char* position_mode_name(PositionMode mode) {
+  switch (mode) {
+    case PositionMode::same:
+      return "same";
+    case PositionMode::rigid:
+      return "rigid";
+    case PositionMode::explicit_positions:
+      return "explicit";
+  }
+  return "?";
+}
+
 HostStep assemble_host_step(const StepProduct& product, size_t variable,
                             const std::string& field_name, bool gradients, bool kd_stage2) {
   HV_CHECK(variable < product.variables.size());

@@ -19,6 +19,7 @@ namespace hv {
 
 // How a block's positions relate to the base (step 0) positions.
 enum class PositionMode : uint8_t { same = 0, rigid = 1, explicit_positions = 2 };
+const char* position_mode_name(PositionMode mode);  // "same", "rigid", "explicit"
 // How a block's topology is stored: a delta against the base block, or whole.
 enum class TopologyMode : uint8_t { delta = 0, full = 1 };
 
