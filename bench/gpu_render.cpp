@@ -16,27 +16,12 @@
 #include <nlohmann/json.hpp>
 
 #include "../tests/cuda/cuda_render_fixture.h"
+#include "image_error.h"
 #include "render/gpu.h"
 
 using namespace hv;
-
-namespace {
-
-double mse(const FrameImage& a, const FrameImage& b) {
-  double sum = 0;
-  for (size_t i = 0; i < a.rgba.size(); ++i) {
-    const Vec4f d = a.rgba[i] - b.rgba[i];
-    sum += double(d.x) * d.x + double(d.y) * d.y + double(d.z) * d.z + double(d.w) * d.w;
-  }
-  return sum / (4.0 * static_cast<double>(std::max<size_t>(a.rgba.size(), 1)));
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0.0 : v[v.size() / 2];
-}
-
-}  // namespace
+using hv::bench::median;
+using hv::bench::mse;
 
 int main(int argc, char** argv) {
   int scale = 8, size = 1024, frames = 7, check_size = 256;

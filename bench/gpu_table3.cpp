@@ -35,6 +35,7 @@
 
 #include "core/error.h"
 #include "core/parallel.h"
+#include "image_error.h"
 #include "io/preprocess.h"
 #include "io/store_reader.h"
 #include "render/gpu.h"
@@ -47,6 +48,9 @@
 
 namespace fs = std::filesystem;
 using namespace hv;
+using hv::bench::median;
+using hv::bench::mse;
+using hv::bench::psnr;
 
 namespace {
 
@@ -54,24 +58,6 @@ using Clock = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0.0 : v[v.size() / 2];
-}
-
-double mse(const FrameImage& a, const FrameImage& b) {
-  double sum = 0;
-  for (size_t i = 0; i < a.rgba.size(); ++i) {
-    const Vec4f d = a.rgba[i] - b.rgba[i];
-    sum += double(d.x) * d.x + double(d.y) * d.y + double(d.z) * d.z + double(d.w) * d.w;
-  }
-  return sum / (4.0 * double(std::max<size_t>(a.rgba.size(), 1)));
-}
-
-double psnr(double error) {
-  return error > 0 ? 10.0 * std::log10(1.0 / error) : 999.0;
 }
 
 // Writes back and drops the store's pages from the page cache, so the next read comes from
