@@ -5,6 +5,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include <limits>
+
 #include <catch2/catch.hpp>
 
 #include "core/error.h"
@@ -222,6 +224,25 @@ TEST_CASE("read_step fetches only what a scene needs", "[store]") {
   const auto offset = int32_t(truth.blocks[0].positions.size());
   CHECK(b.tets[truth.blocks[0].tets.size()].v[0] == truth.blocks[1].tets[0].v[0] + offset);
   CHECK(b.block_count == 4);
+}
+
+TEST_CASE("a variable's range over the store comes from the summaries alone", "[store]") {
+  TempDir dir("store_range");
+  hv::test::write_fixture_store(dir.str("s"), 3, Codec::zstd);
+  const StoreReader reader = StoreReader::open(dir.str("s"));
+  for (size_t v = 0; v < reader.manifest().variables.size(); ++v) {
+    float lo = std::numeric_limits<float>::infinity(), hi = -lo;
+    for (size_t step = 0; step < reader.step_count(); ++step) {
+      const HostStep host = reader.read_step(step, {reader.manifest().variables[v].name});
+      lo = std::min(lo, host.value_min);
+      hi = std::max(hi, host.value_max);
+    }
+    const auto [range_lo, range_hi] = reader.value_range(v);
+    CHECK(range_lo == lo);
+    CHECK(range_hi == hi);
+    // The fixture's values grow with the step: the store's range is wider than step 0's.
+    CHECK(range_hi > reader.read_summary(0).variables[v].value_max);
+  }
 }
 
 TEST_CASE("damage to any section, the header, the table or a file is detected", "[store]") {

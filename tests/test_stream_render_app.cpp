@@ -18,6 +18,7 @@
 #include <nlohmann/json.hpp>
 
 #include "io/image_output.h"
+#include "io/store_reader.h"
 #include "store_fixture.h"
 #include "tool_run.h"
 
@@ -76,6 +77,11 @@ TEST_CASE("hv-render streams through the cache and reports it per frame", "[stre
     CHECK(frame.contains("upload_ms"));
   }
   CHECK(stats["frames"][0]["bytes_read"].get<uint64_t>() > 0);
+  // The automatic colour range is the field's over every step of the store, not step 0's.
+  CHECK_THAT(run.output, Catch::Contains("over every step of the store"));
+  const auto [lo, hi] = StoreReader::open(store).value_range(0);
+  CHECK(stats["range"][0].get<float>() == lo);
+  CHECK(stats["range"][1].get<float>() == hi);
   CHECK(stats["frames"][3]["source"] == "L2");  // step 0 kept for its second use
   const double hidden = stats["totals"]["load_hidden_share"];
   CHECK(hidden >= 0.0);

@@ -104,6 +104,10 @@ int render(const RenderOptions& opt, const hv::CommonOptions& common) {
   for (const auto& s : manifest.steps) loop.step_times.push_back(s.time);
   loop.domain = manifest.domain;
   loop.field = field;
+  if (!scene.transfer_function.range) {
+    const auto [lo, hi] = reader.value_range(size_t(manifest.variable_index(field)));
+    loop.data_range = hv::ScalarRange{lo, hi};
+  }
   loop.progress = common.progress;
 
   const std::filesystem::path out_dir = std::filesystem::path(opt.output).parent_path();

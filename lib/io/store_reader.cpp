@@ -1,5 +1,6 @@
 #include "io/store_reader.h"
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <mutex>
@@ -88,6 +89,21 @@ StepSummary StoreReader::read_summary(size_t step) const {
   const ChunkFile chunk =
       ChunkFile::open(chunk_path(step), state_->manifest.steps[step].chunk.bytes);
   return decode_summary(chunk, state_->manifest.variables.size());
+}
+
+std::pair<float, float> StoreReader::value_range(size_t variable) const {
+  HV_CHECK(variable < state_->manifest.variables.size());
+  bool any = false;
+  float lo = 0.0f, hi = 0.0f;
+  for (size_t step = 0; step < step_count(); ++step) {
+    const StepSummary summary = read_summary(step);
+    const StepSummaryVariable& v = summary.variables.at(variable);
+    if (v.value_min == 0.0f && v.value_max == 0.0f) continue;  // no finite value
+    lo = any ? std::min(lo, v.value_min) : v.value_min;
+    hi = any ? std::max(hi, v.value_max) : v.value_max;
+    any = true;
+  }
+  return {lo, hi};
 }
 
 StepProduct StoreReader::read_parts(size_t step, int variable, bool gradients, bool kd_stage2,

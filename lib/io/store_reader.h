@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/host_step.h"
@@ -44,6 +45,10 @@ class StoreReader {
 
   // The step's summary section alone (counts, modes, ranges), for hv-inspect.
   StepSummary read_summary(size_t step) const;
+  // Min and max of variable `variable` over every step, from the summary sections alone (a
+  // few KiB per step): the renderer's automatic colour range, the same for every piece of a
+  // movie. Steps without a finite value (range 0, 0) count only when all are such.
+  std::pair<float, float> value_range(size_t variable) const;
   // Every block and variable of a step (gradients included), for hv-inspect and tests.
   StepProduct read_product(size_t step) const;
   // The decoded base chunk.

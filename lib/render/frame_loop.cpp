@@ -241,14 +241,17 @@ FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& optio
       record.load_ms = seconds_since(t0) * 1e3;
 
       if (!settings) {
-        // The automatic range is taken from the first step loaded and then held, so that
+        // The automatic range is the store's (or else the first step's) and is held, so that
         // colours mean the same in every frame of the run.
-        result.range =
-            resolve_range(scene.transfer_function, {step.view.value_min, step.view.value_max});
+        const ScalarRange data =
+            options.data_range.value_or(ScalarRange{step.view.value_min, step.view.value_max});
+        result.range = resolve_range(scene.transfer_function, data);
         result.range_resolved = true;
         settings = scene.render_settings(result.range, options.domain);
         spdlog::info("transfer function range [{}, {}] ({})", result.range.lo, result.range.hi,
-                     scene.transfer_function.range ? "from the scene" : "from the first step");
+                     scene.transfer_function.range ? "from the scene"
+                     : options.data_range          ? "over every step of the store"
+                                                   : "from the first step");
       }
       t0 = Clock::now();
       if (!renderer_ready || step.owner != held.owner) {

@@ -97,7 +97,10 @@ struct FrameLoopOptions {
   std::vector<double> step_times;  // the solver time of every store step (metadata)
   Box3f domain;                    // the data's domain: automatic camera and unit distance
   std::string field;               // the variable rendered (for the stats)
-  std::string progress = "auto";   // auto | always | never
+  // The field's range over the whole store (StoreReader::value_range): the automatic colour
+  // range when the scene names none. Unset: the range of the first step loaded.
+  std::optional<ScalarRange> data_range;
+  std::string progress = "auto";  // auto | always | never
   // SIGINT/SIGTERM stop the loop between frames (every finished frame complete, no partial
   // file) instead of ending the process; the handlers are put back afterwards.
   bool handle_interrupts = true;
