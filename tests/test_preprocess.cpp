@@ -343,6 +343,29 @@ TEST_CASE("hv-preprocess: killed, resumed, refused, bad input", "[preprocess][ap
   CHECK(forced.code == 0);
   CHECK(StoreReader::open(part).step_count() == 2);
 
+  // Without gradients: no gradient section, and hv-render refuses shading with the reason.
+  const std::string lean = dir.str("lean.hvs");
+  REQUIRE(run_tool("", series + " -o " + lean + common + " --no-gradients").code == 0);
+  CHECK(StoreReader::open(lean).manifest().settings["gradients"] == false);
+  CHECK(StoreReader::open(lean).read_product(1).variables[0].vertex_gradients.empty());
+  CHECK(
+      StoreReader::open(dir.str("whole.hvs")).read_product(1).variables[0].vertex_gradients.size() >
+      0);
+  const ToolRun shaded = hv::test::run_tool(
+      "hv-render", lean + " --size 8x8 --progress never -o " + dir.str("f.%02d.png"));
+  CHECK(shaded.code == 2);
+  CHECK_THAT(shaded.output, Catch::Contains("no gradients") && Catch::Contains("enabled = false"));
+  {
+    std::ofstream scene(dir.str("flat.toml"));
+    scene << "[lighting]\nenabled = false\n";
+  }
+  const ToolRun flat = hv::test::run_tool("hv-render", lean + " --scene " + dir.str("flat.toml") +
+                                                           " --size 8x8 --frames 0 --progress "
+                                                           "never -o " +
+                                                           dir.str("f.%02d.png"));
+  INFO(flat.output);
+  CHECK(flat.code == 0);
+
   const ToolRun listed = run_tool("", series + " --list-fields");
   CHECK(listed.code == 0);
   CHECK(listed.output.find("velocity") != std::string::npos);

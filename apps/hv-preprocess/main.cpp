@@ -48,7 +48,7 @@ int main(int argc, char** argv) {
   hv::CommonOptions common;
   hv::add_common_options(app, common);
   std::string series_path, output, steps, fields, magnitudes, compress = "none";
-  bool resume = false, force = false, list = false, skip_unsupported = false;
+  bool resume = false, force = false, list = false, skip_unsupported = false, no_gradients = false;
   int kd_leaf_cells = 16, in_flight = 0;
   // Checked in the body, so that CLI11 reports an unknown flag before a missing positional.
   app.add_option("series", series_path, "The series (.pvd)");
@@ -66,6 +66,8 @@ int main(int argc, char** argv) {
   app.add_option("--compress", compress, "Section codec")->check(CLI::IsMember({"zstd", "none"}));
   app.add_option("--in-flight", in_flight, "Steps in memory at once (0: min(threads, 3))")
       ->check(CLI::Range(0, 64));
+  app.add_flag("--no-gradients", no_gradients,
+               "Store no vertex gradients (smaller steps; the renderer then needs lighting off)");
   app.add_flag("--list-fields", list, "List the fields of the series and exit");
   app.add_flag("--skip-unsupported-cells", skip_unsupported,
                "Drop cells of unsupported types instead of rejecting the input");
@@ -82,6 +84,7 @@ int main(int argc, char** argv) {
     options.import.magnitudes = split_list(magnitudes);
     options.import.skip_unsupported_cells = skip_unsupported;
     options.settings.kd_leaf_cells = kd_leaf_cells;
+    options.settings.gradients = !no_gradients;
     options.codec = compress == "zstd" ? hv::Codec::zstd : hv::Codec::none;
     options.mode = resume ? hv::StoreOpenMode::resume
                           : (force ? hv::StoreOpenMode::force : hv::StoreOpenMode::fresh);

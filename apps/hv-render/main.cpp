@@ -82,6 +82,13 @@ int render(const RenderOptions& opt, const hv::CommonOptions& common) {
              !opt.field.empty() ? std::string("--field") : scene.source, field,
              known_variables(manifest));
 
+  // Shading needs the stored gradients; a store made without them says so in its settings.
+  if (scene.lighting.enabled && !manifest.settings.value("gradients", true))
+    hv::fail(hv::ExitCode::usage,
+             "{}: the store has no gradients (hv-preprocess --no-gradients), which shading needs; "
+             "turn it off in the scene ([lighting] enabled = false)",
+             opt.store);
+
   std::vector<int64_t> steps;
   const int64_t step_count = static_cast<int64_t>(reader.step_count());
   if (step_count == 0)
