@@ -6,19 +6,12 @@
 #include <catch2/catch.hpp>
 
 #include "cuda_fixtures.h"
+#include "gpu_or_skip.h"
 #include "render/device_step.h"
 #include "render/gpu.h"
 
 using namespace hv;
-
-namespace {
-bool have_gpu() {
-  std::string why;
-  if (find_gpu(&why)) return true;
-  WARN("skipped: " << why);
-  return false;
-}
-}  // namespace
+using hv::test::have_gpu;
 
 TEST_CASE("a GPU is found and described", "[cuda]") {
   if (!have_gpu()) return;

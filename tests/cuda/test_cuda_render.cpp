@@ -7,20 +7,15 @@
 
 #include "core/error.h"
 #include "cuda_render_fixture.h"
+#include "gpu_or_skip.h"
 #include "render/gpu.h"
 #include "stream/cuda_device_level.h"
 #include "stream/step_cache.h"
 
 using namespace hv;
+using hv::test::have_gpu;
 
 namespace {
-
-bool have_gpu() {
-  std::string why;
-  if (find_gpu(&why)) return true;
-  WARN("skipped: " << why);
-  return false;
-}
 
 double mse(const FrameImage& a, const FrameImage& b) {
   double sum = 0;
