@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <map>
 #include <string>
@@ -26,6 +27,7 @@ struct TempDir {
     std::filesystem::create_directories(path);
   }
   ~TempDir() {
+    if (std::getenv("HV_TEST_KEEP") != nullptr) return;  // to look at what a failing test left
     std::error_code ec;
     std::filesystem::remove_all(path, ec);
   }

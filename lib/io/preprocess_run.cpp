@@ -3,6 +3,7 @@
 // into place as they finish and the manifest is written last. No VTK here: the VTK series
 // reader is one StepSource (preprocess_series in preprocess.cpp), a generator in memory another.
 #include <tbb/parallel_pipeline.h>
+#include <tbb/task_group.h>
 
 #include <algorithm>
 #include <atomic>
@@ -31,6 +32,17 @@ using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// Runs a step's work in a task context of its own. When another step fails, the pipeline's
+// context is cancelled, and a parallel loop inside a step under way would then return early
+// without an error: the step would be written incomplete, its checksums right, and --resume
+// would keep it. In its own context the step finishes whole (and --resume keeps it rightly).
+template <typename Work>
+void run_whole(Work&& work) {
+  tbb::task_group_context own(tbb::task_group_context::isolated);
+  tbb::task_group group(own);
+  group.run_and_wait(std::forward<Work>(work));
 }
 
 }  // namespace
@@ -197,11 +209,13 @@ PreprocessReport preprocess_source(const StepSource& source, const PreprocessOpt
                                                  return done;
                                                }
                                              }
-                                             const StepProduct product =
-                                                 compute(index, &base, done.times);
-                                             done.chunk = write(product, base, done.times);
-                                             done.counters = product.counters;
-                                             log_step(product, done.times, done.chunk);
+                                             run_whole([&] {
+                                               const StepProduct product =
+                                                   compute(index, &base, done.times);
+                                               done.chunk = write(product, base, done.times);
+                                               done.counters = product.counters;
+                                               log_step(product, done.times, done.chunk);
+                                             });
                                              return done;
                                            }) &
             tbb::make_filter<Done, void>(tbb::filter_mode::serial_in_order, [&](Done done) {
