@@ -176,7 +176,7 @@ int main(int argc, char** argv) {
   CLI::App app{"The paper's Tables 2 and 3 on the synthetic turbine", "bench_gpu_table3"};
   std::string size_name = "tiny", dir, compress = "none", scene_path = "configs/turbine_orbit.toml";
   int image = 1024, frames = 5, check_size = 256, steps = 2, threads = 0;
-  bool skip_cpu = false, preprocess_only = false;
+  bool skip_cpu = false, preprocess_only = false, pregenerate = false;
   int stream_frames = 0;
   app.add_option("--size", size_name)->check(CLI::IsMember({"tiny", "small", "large"}));
   app.add_option("--dir", dir, "Scratch directory for the store (replaced)")->required();
@@ -193,8 +193,13 @@ int main(int argc, char** argv) {
                  "Animation through the cache (L2 and L1 of two steps) over steps 0,1,2,0,...: "
                  "wall time per frame against render and load (0: none; needs --steps 3)");
   app.add_flag("--preprocess-only", preprocess_only, "Stop after Table 2 (keeps the store)");
+  app.add_flag("--pregenerate", pregenerate,
+               "Make every step in memory first, so the preprocessing wall time per step (steps "
+               "overlapped as in hv-preprocess) is measured without the generator");
+  bool verbose = false;
+  app.add_flag("-v,--verbose", verbose, "Log every step's stage times");
   CLI11_PARSE(app, argc, argv);
-  spdlog::set_level(spdlog::level::warn);
+  spdlog::set_level(verbose ? spdlog::level::debug : spdlog::level::warn);
 
   try {
     nlohmann::json out;
@@ -215,9 +220,18 @@ int main(int argc, char** argv) {
       source.variables.push_back({name, Association::point, Association::cell, true, true});
     }
     source.settings = {{"synthetic", size_name}, {"seed", 1}};
-    source.read = [&generator](int64_t index, uint64_t* flipped) {
+    std::vector<HybridStep> made;
+    double generate_s = 0.0;
+    if (pregenerate) {
+      const auto start = std::chrono::steady_clock::now();
+      for (int s = 0; s < steps; ++s) made.push_back(generator.make_step(s));
+      generate_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      std::fprintf(stderr, "generated %d steps in %.1f s\n", steps, generate_s);
+    }
+    source.read = [&](int64_t index, uint64_t* flipped) {
       *flipped = 0;
-      return generator.make_step(int(index));
+      if (!pregenerate) return generator.make_step(int(index));
+      return std::move(made[size_t(index)]);  // each step is read once
     };
     const std::string store = (fs::path(dir) / "store").string();
     fs::remove_all(store);
@@ -230,6 +244,10 @@ int main(int argc, char** argv) {
     nlohmann::json pre;
     pre["steps"] = report.steps;
     pre["wall_s"] = report.wall_s;
+    if (pregenerate) {
+      pre["generate_s"] = generate_s;
+      pre["wall_per_step_s"] = report.wall_s / double(steps);
+    }
     pre["per_step_s"] = stage_json(report.times, double(report.steps));
     pre["base_mb"] = double(report.base_bytes) / 1e6;
     pre["store_mb"] = double(report.store_bytes) / 1e6;
@@ -239,8 +257,10 @@ int main(int argc, char** argv) {
           double(report.section_bytes[kind]) / 1e6 / double(report.steps);
     }
     out["preprocess"] = pre;
-    std::fprintf(stderr, "preprocess: %d steps, %.2f s per step (%d threads), store %.1f MB\n",
-                 steps, report.times.total() / double(report.steps), thread_count(),
+    std::fprintf(stderr,
+                 "preprocess: %d steps, %.2f s per step by stage (%d threads), wall %.1f s, store "
+                 "%.1f MB\n",
+                 steps, report.times.total() / double(report.steps), thread_count(), report.wall_s,
                  double(report.store_bytes) / 1e6);
     if (preprocess_only) {
       std::printf("%s\n", out.dump(1).c_str());

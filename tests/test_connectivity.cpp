@@ -136,3 +136,97 @@ TEST_CASE("tetrahedra with bad vertex ids are rejected", "[connectivity]") {
   REQUIRE_THROWS_AS(build_connectivity({{{0, 1, 2, 7}}}, 4, "ids"), Error);
   REQUIRE_THROWS_AS(build_connectivity({{{0, 1, 1, 3}}}, 4, "ids"), Error);
 }
+
+namespace {
+
+// For each tet of `step`, the index of the identical tet in `base` (-1 if none).
+std::vector<int64_t> previous_of(const std::vector<Tet>& base, const std::vector<Tet>& step) {
+  std::vector<int64_t> previous(step.size(), -1);
+  for (size_t i = 0; i < step.size(); ++i) {
+    for (size_t j = 0; j < base.size(); ++j) {
+      if (std::equal(step[i].v, step[i].v + 4, base[j].v)) previous[i] = static_cast<int64_t>(j);
+    }
+  }
+  return previous;
+}
+
+void require_same(const std::vector<TetNeighbors>& a, const std::vector<TetNeighbors>& b) {
+  REQUIRE(a.size() == b.size());
+  for (size_t t = 0; t < a.size(); ++t) {
+    INFO("tet " << t);
+    REQUIRE(std::equal(a[t].n, a[t].n + 4, b[t].n));
+  }
+}
+
+}  // namespace
+
+TEST_CASE("updating connectivity from the base equals a full build", "[connectivity]") {
+  const TetBlock mesh = shuffled_cube_tets(4, 11);
+  const auto base_neighbors = build_connectivity(mesh.tets, mesh.points.size(), "base");
+  for (uint32_t seed = 1; seed <= 6; ++seed) {
+    INFO("seed " << seed);
+    std::mt19937 rng(seed);
+    std::vector<Tet> step;
+    std::vector<Tet> reordered;  // tets kept in place but with their ids rotated: new tets
+    for (const Tet& t : mesh.tets) {
+      const uint32_t roll = rng() % 10;
+      if (roll == 0) continue;  // blanked
+      if (roll == 1) {
+        // An even permutation: the same positive tet, no longer equal to the base's.
+        reordered.push_back({{t.v[1], t.v[2], t.v[0], t.v[3]}});
+        continue;
+      }
+      step.push_back(t);
+    }
+    std::shuffle(step.begin(), step.end(), rng);
+    step.insert(step.end(), reordered.begin(), reordered.end());
+    // A tet glued onto an outer boundary face of the cube (a cell that appears).
+    for (size_t t = 0; t < mesh.tets.size(); ++t) {
+      int f = 0;
+      while (f < 4 && base_neighbors[t].n[f] != -1) ++f;
+      if (f == 4) continue;
+      const Tet& tet = mesh.tets[t];
+      static constexpr int kFace[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
+      const int32_t apex = static_cast<int32_t>(mesh.points.size());
+      // The face seen from the other side: reversed orientation.
+      step.push_back({{tet.v[kFace[f][0]], tet.v[kFace[f][2]], tet.v[kFace[f][1]], apex}});
+      break;
+    }
+    const uint64_t vertex_count = mesh.points.size() + 1;
+    const auto full = build_connectivity(step, vertex_count, "step");
+    const auto updated = update_connectivity(step, vertex_count, base_neighbors,
+                                             previous_of(mesh.tets, step), "step");
+    require_same(updated, full);
+  }
+}
+
+TEST_CASE("an updated mesh with a new tet on a kept interior face is rejected", "[connectivity]") {
+  const TetBlock mesh = shuffled_cube_tets(2, 3);
+  const auto base_neighbors = build_connectivity(mesh.tets, mesh.points.size(), "base");
+  // An interior face of tet 0 and a new tet on it, beside the two that keep it.
+  size_t t = 0;
+  int f = 0;
+  for (; t < mesh.tets.size(); ++t) {
+    for (f = 0; f < 4; ++f)
+      if (base_neighbors[t].n[f] >= 0) break;
+    if (f < 4) break;
+  }
+  REQUIRE(t < mesh.tets.size());
+  static constexpr int kFace[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
+  const Tet& tet = mesh.tets[t];
+  std::vector<Tet> step = mesh.tets;
+  const int32_t apex = static_cast<int32_t>(mesh.points.size());
+  step.push_back({{tet.v[kFace[f][0]], tet.v[kFace[f][2]], tet.v[kFace[f][1]], apex}});
+  std::vector<int64_t> previous(step.size(), -1);
+  for (size_t i = 0; i < mesh.tets.size(); ++i) previous[i] = static_cast<int64_t>(i);
+  try {
+    update_connectivity(step, mesh.points.size() + 1, base_neighbors, previous, "block 'fin'");
+    FAIL("expected an error");
+  } catch (const Error& e) {
+    REQUIRE(e.code() == ExitCode::invalid_input);
+    const std::string what = e.what();
+    INFO(what);
+    REQUIRE(what.find("block 'fin'") != std::string::npos);
+    REQUIRE(what.find("shared by 3 tetrahedra") != std::string::npos);
+  }
+}

@@ -161,8 +161,16 @@ TEST_CASE("canonical order puts base tets first in base order", "[store]") {
   std::reverse(shuffled.begin(), shuffled.end());
   shuffled.erase(shuffled.begin() + 5);
   shuffled.push_back({{0, 1, 2, 26}});  // not in the base
-  const std::vector<uint32_t> order = canonical_tet_order(base.tets, shuffled);
+  const CanonicalTetOrder canonical_order = canonical_tet_order(base.tets, shuffled);
+  const std::vector<uint32_t>& order = canonical_order.order;
   REQUIRE(order.size() == shuffled.size());
+  REQUIRE(canonical_order.base_of.size() == shuffled.size());
+  CHECK(canonical_order.base_of.back() == -1);
+  for (size_t i = 0; i + 1 < order.size(); ++i) {
+    const int64_t b = canonical_order.base_of[i];
+    REQUIRE(b >= 0);
+    CHECK(std::memcmp(&base.tets[size_t(b)], &shuffled[order[i]], sizeof(Tet)) == 0);
+  }
   std::vector<Tet> canonical;
   for (uint32_t i : order) canonical.push_back(shuffled[i]);
   CHECK(std::memcmp(&canonical.back(), &shuffled.back(), sizeof(Tet)) == 0);

@@ -41,6 +41,7 @@ std::vector<T> permuted(const std::vector<T>& values, const std::vector<uint32_t
 // Per-block work of a step, kept between the stages.
 struct BlockWork {
   TetBlock tets;
+  std::vector<int64_t> base_of;  // per tet, the equal base tet or -1 (empty: no base to use)
   std::vector<std::vector<float>> values;  // per variable, per vertex (Steiner points included)
   VertexAdjacency adjacency;
   GradientStats gradient_stats;
@@ -88,9 +89,10 @@ StepProduct preprocess_step(const HybridStep& step, const StepSettings& settings
     BlockWork& w = work[b];
     w.tets = tetrahedralize(block);
     if (base != nullptr && base->blocks[b].positions.size() == w.tets.points.size()) {
-      const std::vector<uint32_t> order = canonical_tet_order(base->blocks[b].tets, w.tets.tets);
-      w.tets.tets = permuted(w.tets.tets, order);
-      w.tets.tet_cell = permuted(w.tets.tet_cell, order);
+      CanonicalTetOrder canonical = canonical_tet_order(base->blocks[b].tets, w.tets.tets);
+      w.tets.tets = permuted(w.tets.tets, canonical.order);
+      w.tets.tet_cell = permuted(w.tets.tet_cell, canonical.order);
+      w.base_of = std::move(canonical.base_of);
     }
     StepBlock& out = product.blocks[b];
     out.name = block.name;
@@ -137,17 +139,23 @@ StepProduct preprocess_step(const HybridStep& step, const StepSettings& settings
   }
   local.cell_to_point_s = seconds_since(start);
 
-  // Connectivity and boundary, the boundary in canonical order too.
+  // Connectivity and boundary, the boundary in canonical order too. Against a base, only the
+  // faces that changed are matched (the result is the same as a full build).
   start = Clock::now();
   parallel_for(0, int64_t(block_count), [&](int64_t b) {
     BlockWork& w = work[b];
     StepBlock& out = product.blocks[b];
     const std::string block_where = fmt::format("{}, block '{}'", where, out.name);
-    out.neighbors = build_connectivity(w.tets.tets, w.tets.points.size(), block_where);
+    if (w.base_of.empty()) {
+      out.neighbors = build_connectivity(w.tets.tets, w.tets.points.size(), block_where);
+    } else {
+      out.neighbors = update_connectivity(w.tets.tets, w.tets.points.size(),
+                                          base->blocks[b].neighbors, w.base_of, block_where);
+    }
     out.boundary = boundary_triangles(w.tets.tets, out.neighbors);
-    if (base != nullptr && base->blocks[b].positions.size() == w.tets.points.size()) {
+    if (!w.base_of.empty()) {
       out.boundary = permuted(out.boundary,
-                              canonical_boundary_order(base->blocks[b], w.tets.tets, out.boundary));
+                              canonical_boundary_order(base->blocks[b], w.base_of, out.boundary));
     }
     out.tets = w.tets.tets;
   });

@@ -245,18 +245,22 @@ double rigid_tolerance(const std::vector<Vec3d>& points, double relative) {
   return relative * std::max(length(box.size()), largest);
 }
 
-std::vector<uint32_t> canonical_tet_order(const std::vector<Tet>& base_tets,
-                                          const std::vector<Tet>& step_tets) {
-  return canonical_order(match(base_tets, step_tets));
+CanonicalTetOrder canonical_tet_order(const std::vector<Tet>& base_tets,
+                                      const std::vector<Tet>& step_tets) {
+  const std::vector<int64_t> step_to_base = match(base_tets, step_tets);
+  CanonicalTetOrder out;
+  out.order = canonical_order(step_to_base);
+  out.base_of.resize(out.order.size());
+  for (size_t i = 0; i < out.order.size(); ++i) out.base_of[i] = step_to_base[out.order[i]];
+  return out;
 }
 
 std::vector<uint32_t> canonical_boundary_order(const StepBlock& base,
-                                               const std::vector<Tet>& step_tets,
+                                               const std::vector<int64_t>& tet_base_of,
                                                const std::vector<BoundaryTriangle>& step_boundary) {
-  const std::vector<int64_t> tet_step_to_base = match(base.tets, step_tets);
   std::vector<int32_t> tet_map(base.tets.size(), -1);
-  for (size_t i = 0; i < tet_step_to_base.size(); ++i) {
-    if (tet_step_to_base[i] >= 0) tet_map[tet_step_to_base[i]] = static_cast<int32_t>(i);
+  for (size_t i = 0; i < tet_base_of.size(); ++i) {
+    if (tet_base_of[i] >= 0) tet_map[tet_base_of[i]] = static_cast<int32_t>(i);
   }
   return canonical_order(match(renumbered_boundary(base.boundary, tet_map), step_boundary));
 }

@@ -35,12 +35,18 @@ RigidFit fit_rigid(const std::vector<Vec3f>& base, const std::vector<Vec3d>& tar
 double rigid_tolerance(const std::vector<Vec3d>& points, double relative);
 
 // Orders a step's tets as base order for the tets also in the base, then the others in step
-// order: the returned list names step indices in their new order.
-std::vector<uint32_t> canonical_tet_order(const std::vector<Tet>& base_tets,
-                                          const std::vector<Tet>& step_tets);
-// The same for boundary triangles, once the tets are in canonical order.
+// order: `order` names step indices in their new order, and `base_of` gives, for each tet in
+// the new order, the index of the equal base tet or -1 (update_connectivity's `previous`).
+struct CanonicalTetOrder {
+  std::vector<uint32_t> order;
+  std::vector<int64_t> base_of;
+};
+CanonicalTetOrder canonical_tet_order(const std::vector<Tet>& base_tets,
+                                      const std::vector<Tet>& step_tets);
+// The same for boundary triangles, once the tets are in canonical order (`tet_base_of` from
+// canonical_tet_order).
 std::vector<uint32_t> canonical_boundary_order(const StepBlock& base,
-                                               const std::vector<Tet>& step_tets,
+                                               const std::vector<int64_t>& tet_base_of,
                                                const std::vector<BoundaryTriangle>& step_boundary);
 
 struct NeighborChange {
