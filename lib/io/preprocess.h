@@ -18,6 +18,7 @@
 #include "io/store_types.h"
 #include "io/store_writer.h"
 #include "io/vtk_series.h"
+#include "mesh/gradients.h"
 
 namespace hv {
 
@@ -48,9 +49,14 @@ struct StageTimes {
 // One imported step preprocessed. `base` is the store's step 0 (null for step 0 itself): the
 // step's tets and boundary are put in canonical order against it and a rigidly moved block
 // gets the transformed base positions. `where` names the step in messages.
+// `reuse` (optional) carries what later steps can reuse of the base besides its product: filled
+// by step 0's call, read by the later steps' calls.
+struct BaseReuse {
+  std::vector<VertexAdjacency> adjacency;  // per block; a block that kept the base's tets shares it
+};
 StepProduct preprocess_step(const HybridStep& step, const StepSettings& settings,
                             const StepProduct* base, const std::string& where,
-                            StageTimes* times = nullptr);
+                            StageTimes* times = nullptr, BaseReuse* reuse = nullptr);
 
 struct PreprocessOptions {
   std::string series_path;

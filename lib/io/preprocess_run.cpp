@@ -86,6 +86,7 @@ PreprocessReport preprocess_source(const StepSource& source, const PreprocessOpt
   const std::string& source_name = source.name;
   const std::vector<double>& times_of = source.times;
   const auto& read = source.read;
+  BaseReuse reuse;  // filled by step 0, read by the others
   auto compute = [&](size_t index, const StepProduct* base, StageTimes& times) {
     const int64_t source = source_steps[index];
     const std::string where =
@@ -94,7 +95,7 @@ PreprocessReport preprocess_source(const StepSource& source, const PreprocessOpt
     uint64_t flipped_cells = 0;
     const HybridStep step = read(source, &flipped_cells);
     times.import_s += seconds_since(start);
-    StepProduct product = preprocess_step(step, settings, base, where, &times);
+    StepProduct product = preprocess_step(step, settings, base, where, &times, &reuse);
     product.step = int64_t(index);
     product.counters.flipped_cells = flipped_cells;
     return product;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <mutex>
 
@@ -43,7 +44,8 @@ struct BlockWork {
   TetBlock tets;
   std::vector<int64_t> base_of;  // per tet, the equal base tet or -1 (empty: no base to use)
   std::vector<std::vector<float>> values;  // per variable, per vertex (Steiner points included)
-  VertexAdjacency adjacency;
+  VertexAdjacency own_adjacency;
+  const VertexAdjacency* adjacency = &own_adjacency;  // own, or the base's when the tets are
   GradientStats gradient_stats;
   uint64_t cell_to_point_arrays = 0;
 };
@@ -67,7 +69,8 @@ double StageTimes::total() const {
          amr_s + kd_s + write_s;
 }
 StepProduct preprocess_step(const HybridStep& step, const StepSettings& settings,
-                            const StepProduct* base, const std::string& where, StageTimes* times) {
+                            const StepProduct* base, const std::string& where, StageTimes* times,
+                            BaseReuse* reuse) {
   StageTimes local;
   const size_t block_count = step.blocks.size();
   const size_t variable_count = settings.variables.size();
@@ -189,7 +192,18 @@ StepProduct preprocess_step(const HybridStep& step, const StepSettings& settings
   start = Clock::now();
   if (settings.gradients && variable_count > 0) {
     parallel_for(0, int64_t(block_count), [&](int64_t b) {
-      work[b].adjacency = build_vertex_adjacency(work[b].tets.tets, work[b].tets.points.size());
+      BlockWork& w = work[b];
+      const bool base_tets = base != nullptr && reuse != nullptr &&
+                             size_t(b) < reuse->adjacency.size() &&
+                             base->blocks[b].positions.size() == w.tets.points.size() &&
+                             base->blocks[b].tets.size() == w.tets.tets.size() &&
+                             std::memcmp(base->blocks[b].tets.data(), w.tets.tets.data(),
+                                         w.tets.tets.size() * sizeof(Tet)) == 0;
+      if (base_tets) {
+        w.adjacency = &reuse->adjacency[b];
+      } else {
+        w.own_adjacency = build_vertex_adjacency(w.tets.tets, w.tets.points.size());
+      }
     });
   }
   std::vector<std::vector<std::vector<Vec3f>>> gradients(
@@ -202,9 +216,13 @@ StepProduct preprocess_step(const HybridStep& step, const StepSettings& settings
         gradients[v][b].assign(work[b].tets.points.size(), Vec3f(0, 0, 0));
         return;
       }
-      gradients[v][b] = vertex_gradients(work[b].tets.points, work[b].adjacency, work[b].values[v],
+      gradients[v][b] = vertex_gradients(work[b].tets.points, *work[b].adjacency, work[b].values[v],
                                          &gradient_stats[i]);
     });
+  }
+  if (base == nullptr && reuse != nullptr) {
+    reuse->adjacency.resize(block_count);
+    for (size_t b = 0; b < block_count; ++b) reuse->adjacency[b] = std::move(work[b].own_adjacency);
   }
   for (size_t v = 0; v < variable_count; ++v) {
     StepVariable& var = product.variables[v];

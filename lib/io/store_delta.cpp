@@ -42,10 +42,9 @@ std::vector<IdsKey> sorted_keys(const std::vector<T>& items) {
   return keys;
 }
 
-// For each step element the index of the equal base element, -1 if none: for each distinct
-// element its first step occurrence gets its first base occurrence (valid meshes have no
-// repeats). Sorting both sides and merging is several times faster than hashing millions of
-// elements, and parallel.
+// For each step element the index of an equal base element, -1 if none, each base element
+// matched once (valid meshes have no repeats, so the matching is then unique). Sorting both sides
+// and merging is several times faster than hashing millions of elements, and parallel.
 template <typename T>
 std::vector<int64_t> match(const std::vector<T>& base, const std::vector<T>& step) {
   HV_CHECK(base.size() < (1ull << 32) && step.size() < (1ull << 32));
@@ -56,6 +55,18 @@ std::vector<int64_t> match(const std::vector<T>& base, const std::vector<T>& ste
       std::memcmp(base.data(), step.data(), base.size() * sizeof(T)) == 0) {
     for (size_t i = 0; i < step.size(); ++i) step_to_base[i] = int64_t(i);
     return step_to_base;
+  }
+  // Next most common: the base's order with some elements gone (blanked cells). One walk
+  // finds it; a step element not found ahead in the base ends the walk and the sort decides.
+  {
+    size_t i = 0, j = 0;
+    while (j < step.size()) {
+      while (i < base.size() && std::memcmp(&base[i], &step[j], sizeof(T)) != 0) ++i;
+      if (i == base.size()) break;
+      step_to_base[j++] = int64_t(i++);
+    }
+    if (j == step.size()) return step_to_base;
+    std::fill(step_to_base.begin(), step_to_base.end(), -1);
   }
   const std::vector<IdsKey> a = sorted_keys(base), b = sorted_keys(step);
   size_t i = 0, j = 0;
