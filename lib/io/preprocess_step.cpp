@@ -39,6 +39,12 @@ std::vector<T> permuted(const std::vector<T>& values, const std::vector<uint32_t
   return out;
 }
 
+bool is_identity(const std::vector<uint32_t>& order) {
+  for (size_t i = 0; i < order.size(); ++i)
+    if (order[i] != i) return false;
+  return true;
+}
+
 // Per-block work of a step, kept between the stages.
 struct BlockWork {
   TetBlock tets;
@@ -93,8 +99,10 @@ StepProduct preprocess_step(const HybridStep& step, const StepSettings& settings
     w.tets = tetrahedralize(block);
     if (base != nullptr && base->blocks[b].positions.size() == w.tets.points.size()) {
       CanonicalTetOrder canonical = canonical_tet_order(base->blocks[b].tets, w.tets.tets);
-      w.tets.tets = permuted(w.tets.tets, canonical.order);
-      w.tets.tet_cell = permuted(w.tets.tet_cell, canonical.order);
+      if (!is_identity(canonical.order)) {
+        w.tets.tets = permuted(w.tets.tets, canonical.order);
+        w.tets.tet_cell = permuted(w.tets.tet_cell, canonical.order);
+      }
       w.base_of = std::move(canonical.base_of);
     }
     StepBlock& out = product.blocks[b];
@@ -160,7 +168,7 @@ StepProduct preprocess_step(const HybridStep& step, const StepSettings& settings
       out.boundary = permuted(out.boundary,
                               canonical_boundary_order(base->blocks[b], w.base_of, out.boundary));
     }
-    out.tets = w.tets.tets;
+    out.tets = std::move(w.tets.tets);  // the blocks' tets from here on
   });
   local.connectivity_s = seconds_since(start);
 
@@ -193,16 +201,16 @@ StepProduct preprocess_step(const HybridStep& step, const StepSettings& settings
   if (settings.gradients && variable_count > 0) {
     parallel_for(0, int64_t(block_count), [&](int64_t b) {
       BlockWork& w = work[b];
-      const bool base_tets = base != nullptr && reuse != nullptr &&
-                             size_t(b) < reuse->adjacency.size() &&
-                             base->blocks[b].positions.size() == w.tets.points.size() &&
-                             base->blocks[b].tets.size() == w.tets.tets.size() &&
-                             std::memcmp(base->blocks[b].tets.data(), w.tets.tets.data(),
-                                         w.tets.tets.size() * sizeof(Tet)) == 0;
+      const std::vector<Tet>& tets = product.blocks[b].tets;
+      const bool base_tets =
+          base != nullptr && reuse != nullptr && size_t(b) < reuse->adjacency.size() &&
+          base->blocks[b].positions.size() == w.tets.points.size() &&
+          base->blocks[b].tets.size() == tets.size() &&
+          std::memcmp(base->blocks[b].tets.data(), tets.data(), tets.size() * sizeof(Tet)) == 0;
       if (base_tets) {
         w.adjacency = &reuse->adjacency[b];
       } else {
-        w.own_adjacency = build_vertex_adjacency(w.tets.tets, w.tets.points.size());
+        w.own_adjacency = build_vertex_adjacency(tets, w.tets.points.size());
       }
     });
   }
