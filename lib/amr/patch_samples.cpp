@@ -1,6 +1,7 @@
 #include "amr/patch_samples.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <unordered_map>
@@ -66,17 +67,31 @@ class CellLookup {
     }
   }
 
-  // The last patch found on each level: neighbouring ghost cells mostly lie in the same patch,
-  // and patches of one level are disjoint, so checking it first gives the same answer faster.
-  using Hint = std::vector<int32_t>;
-  Hint make_hint() const { return Hint(levels_.size(), -1); }
+  // The last patches found on each level, most recent first: neighbouring ghost cells mostly
+  // lie in the same few patches, and patches of one level are disjoint, so checking them first
+  // gives the same answer as the bucket search, faster.
+  static constexpr int kHintPatches = 4;
+  using Hint = std::vector<std::array<int32_t, kHintPatches>>;
+  Hint make_hint() const {
+    std::array<int32_t, kHintPatches> none;
+    none.fill(-1);
+    return Hint(levels_.size(), none);
+  }
 
   // The patch of `level` holding cell `idx`, or -1.
   int32_t patch_at(int32_t level, const int32_t idx[3], Hint& hint) const {
-    int32_t& last = hint[static_cast<size_t>(level)];
-    if (last >= 0 && box_holds(amr_.patches[static_cast<size_t>(last)].box, idx)) return last;
+    std::array<int32_t, kHintPatches>& recent = hint[static_cast<size_t>(level)];
+    for (int i = 0; i < kHintPatches && recent[i] >= 0; ++i) {
+      if (box_holds(amr_.patches[static_cast<size_t>(recent[i])].box, idx)) {
+        std::rotate(recent.begin(), recent.begin() + i, recent.begin() + i + 1);
+        return recent[0];
+      }
+    }
     const int32_t p = find_patch(level, idx);
-    if (p >= 0) last = p;
+    if (p >= 0) {
+      std::rotate(recent.begin(), recent.end() - 1, recent.end());
+      recent[0] = p;
+    }
     return p;
   }
 
@@ -137,16 +152,27 @@ class CellLookup {
       base[a] = static_cast<int32_t>(std::floor(u));
       t[a] = u - base[a];
     }
+    // Mostly the eight corners (clamped to the domain, as value() clamps them) lie in one patch:
+    // then they are read from it directly. Patches of a level are disjoint, so this is the
+    // value value() finds, only without eight lookups.
+    const Level& l = levels_[static_cast<size_t>(level)];
+    int32_t lo[3], hi[3];
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::clamp(base[a], l.domain.lo[a], l.domain.hi[a]);
+      hi[a] = std::clamp(base[a] + 1, l.domain.lo[a], l.domain.hi[a]);
+    }
+    const int32_t p = patch_at(level, lo, hint);
+    const bool one_patch = p >= 0 && box_holds(amr_.patches[static_cast<size_t>(p)].box, hi);
     double sum = 0.0;
     for (int corner = 0; corner < 8; ++corner) {
       double w = 1.0;
       int32_t idx[3];
       for (int a = 0; a < 3; ++a) {
         const int bit = (corner >> a) & 1;
-        idx[a] = base[a] + bit;
+        idx[a] = bit ? hi[a] : lo[a];
         w *= bit ? t[a] : 1.0 - t[a];
       }
-      if (w != 0.0) sum += w * value(level, idx, hint);
+      if (w != 0.0) sum += w * (one_patch ? patch_value(p, idx) : value(level, idx, hint));
     }
     return sum;
   }
