@@ -6,6 +6,9 @@ From the results document the driver writes (<docs>/<case>.json):
   <case>_image_size.png  time against image size
   <case>_dataset_size.png time against dataset size
   <case>.md              the tables behind them and the default chosen from the front
+From the sharp transfer function's document (<docs>/<case>_tf_sharp.json):
+  <case>_tf_sharp.png    PSNR and visible share against time, point samples and pre-integration
+  <case>_tf_sharp.md     its tables and the rule over both transfer functions
 """
 
 import math
@@ -17,11 +20,14 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 
 MIN_PSNR_DB = 40.0  # the accuracy a default must reach (issue 9)
 # Every configuration passes 40 dB on the synthetic turbine, so the default is chosen with a
 # second bar as well: at most this share of pixels visibly different (one 8-bit level).
 MAX_VISIBLE_SHARE = 0.01
+POINT_TABLE = 256  # the renderer's default table, through which point samples read the TF
+CASE_ORDER = ("tiny", "small", "large")
 ERROR_SWEEPS = ("default", "amr_sampling", "preintegration", "kd_leaf", "amr_storage")
 METHOD_COLOURS = {"single": "tab:blue", "multi": "tab:orange", "reference": "tab:gray"}
 SWEEP_MARKERS = {"default": "*", "amr_sampling": "o", "preintegration": "s", "kd_leaf": "^",
@@ -58,7 +64,10 @@ def describe(config):
     s = config["settings"]
     parts = [config["method"]]
     parts.append(f"AMR {s['fine']:g}/{s['coarse']:g}")
-    parts.append(f"preint {s['table']}" if s["preintegration"] else "point samples")
+    if s["preintegration"]:
+        parts.append(f"preint {s['table']}")
+    else:  # the table matters to point samples too (every method reads the TF through it)
+        parts.append("point samples" + ("" if s["table"] == POINT_TABLE else f" ({s['table']} table)"))
     if config["method"] == "single":
         parts.append(f"leaf {s['leaf']}")
     if config.get("amr_storage"):
@@ -339,3 +348,243 @@ def tables(doc, configs, chosen, kd, image_rows, data_rows):
     bad = sum(c["bound_hits"] for c in configs), sum(c["nan_pixels"] for c in configs)
     lines += ["", f"Walk-bound hits over all points: {bad[0]}; NaN pixels: {bad[1]}.", ""]
     return "\n".join(lines)
+
+
+# The sharp transfer function (<case>_tf_sharp.json): point samples against pre-integration.
+
+def sharp_configurations(doc):
+    """The sharp sweep's configurations: as configurations(), with the sweep's own name."""
+    rows = [dict(r, sweep="default") for r in doc["results"] if r["sweep"] == "tf_sharp"]
+    return configurations(dict(doc, results=rows))
+
+
+def config_key(c):
+    s = c["settings"]
+    return (c["method"], s["fine"], s["coarse"], s["preintegration"],
+            s["table"], s["leaf"] if c["method"] == "single" else 0,
+            c.get("amr_storage"))
+
+
+def passes(c, max_visible):
+    return c["psnr_db"] >= MIN_PSNR_DB and c["visible_share"] <= max_visible
+
+
+def visible_bar(configs):
+    """MAX_VISIBLE_SHARE where some configuration of this transfer function reaches it at
+    MIN_PSNR_DB; else no visible bar (1.0): the error floor of the sampling is above it."""
+    return MAX_VISIBLE_SHARE if any(passes(c, MAX_VISIBLE_SHARE) for c in configs) else 1.0
+
+
+def both_rule(smooth_configs, sharp_configs):
+    """The configurations measured on both transfer functions, each with its two results, and
+    the pick: the fastest (mean of its two times) at MIN_PSNR_DB on both and at most
+    MAX_VISIBLE_SHARE visible on each transfer function where any configuration gets there.
+    Returns (pairs, pick or None, (smooth bar, sharp bar))."""
+    smooth = {config_key(c): c for c in smooth_configs}
+    pairs = [(smooth[config_key(c)], c) for c in sharp_configs if config_key(c) in smooth]
+    pairs.sort(key=lambda p: (p[0]["ms"] + p[1]["ms"]) / 2)
+    bars = (visible_bar(smooth_configs), visible_bar(sharp_configs))
+    good = [p for p in pairs if passes(p[0], bars[0]) and passes(p[1], bars[1])]
+    return pairs, (good[0] if good else None), bars
+
+
+def rule_over(sets):
+    """The rule of both_rule over several result sets [(label, configs)] (each case's smooth and
+    sharp results): the configurations measured in every set, and the fastest (mean of its
+    times) at MIN_PSNR_DB in every set and at most MAX_VISIBLE_SHARE visible in each set where
+    some configuration gets there. Returns (rows, pick or None, bars), rows fastest first."""
+    keyed = [{config_key(c): c for c in configs} for _label, configs in sets]
+    common = set(keyed[0]).intersection(*keyed[1:])
+    rows = sorted(([k[key] for k in keyed] for key in common),
+                  key=lambda row: sum(c["ms"] for c in row) / len(row))
+    bars = [visible_bar(configs) for _label, configs in sets]
+    good = [row for row in rows if all(passes(c, bar) for c, bar in zip(row, bars))]
+    return rows, (good[0] if good else None), bars
+
+
+def rule_over_section(sets, defaults, sources):
+    rows, pick, bars = rule_over(sets)
+    lines = ["## The default over every case", "",
+             "The same rule over the smooth and sharp results of this case and of each smaller "
+             "case whose two results files are in this directory: " + ", ".join(
+                 f"{label} ({'at most ' + pct(bar) + ' visible' if bar < 1.0 else 'no visible bar'})"
+                 for (label, _c), bar in zip(sets, bars)) + ". A default must pass on all of them. "
+             + sources,
+             "", "| configuration | mean ms | " + " | ".join(f"{label} dB, visible"
+                                                         for label, _c in sets) + " | passes |",
+             "|---|---|" + "---|" * len(sets) + "---|"]
+    for row in rows:
+        ok = all(passes(c, bar) for c, bar in zip(row, bars))
+        mark = "**pick**" if pick is row else ("yes" if ok else "")
+        name = describe(row[0]) + (" (default)" if is_default(row[0], defaults) else "")
+        lines.append(f"| {name} | {sum(c['ms'] for c in row) / len(row):.1f} | " + " | ".join(
+            f"{c['psnr_db']:.1f}, {pct(c['visible_share'])}" for c in row) + f" | {mark} |")
+    lines += ["", f"The pick: **{describe(pick[0])}**." if pick else "No configuration passes "
+              "on every case.", ""]
+    return lines
+
+
+def sharp_chart(doc, configs, path):
+    """PSNR and visible share against time: one line per method and sampling mode over the AMR
+    rates (point samples dashed, the default table solid), the other table sizes as triangles."""
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11.0, 4.4), dpi=100)
+    table = doc["defaults"]["table"]
+    for method in ("single", "multi"):
+        colour = METHOD_COLOURS[method]
+        for pre, style, label in ((False, "o--", "point samples"), (True, "s-", f"preint {table}")):
+            line = sorted((c for c in configs if c["method"] == method
+                           and c["settings"]["preintegration"] == pre
+                           and c["settings"]["table"] == table), key=lambda c: c["ms"])
+            if not line:
+                continue
+            for axis, y in ((ax, "psnr_db"), (bx, "visible_share")):
+                scale = 100.0 if y == "visible_share" else 1.0
+                axis.plot([c["ms"] for c in line], [scale * c[y] for c in line], style,
+                          color=colour, label=f"{method}-pass, {label}", markersize=5)
+                for c in line:
+                    axis.annotate(f"{c['settings']['fine']:g}/{c['settings']['coarse']:g}",
+                                  (c["ms"], scale * c[y]), fontsize=6, textcoords="offset points",
+                                  xytext=(3, 4))
+        others = [c for c in configs if c["method"] == method and c["settings"]["table"] != table]
+        for axis, y in ((ax, "psnr_db"), (bx, "visible_share")):
+            scale = 100.0 if y == "visible_share" else 1.0
+            axis.scatter([c["ms"] for c in others], [scale * c[y] for c in others], marker="^",
+                         color=colour, s=30, label=f"{method}-pass, other tables (pt: point)")
+            for c in others:
+                label = ("pt" if not c["settings"]["preintegration"] else "t") + str(c["settings"]["table"])
+                axis.annotate(label, (c["ms"], scale * c[y]), fontsize=6,
+                              textcoords="offset points", xytext=(3, -9))
+    ax.axhline(MIN_PSNR_DB, color="tab:red", linestyle=":", linewidth=1)
+    bx.axhline(100 * MAX_VISIBLE_SHARE, color="tab:red", linestyle=":", linewidth=1)
+    for axis in (ax, bx):
+        axis.set_xscale("log")
+        # Plain millisecond ticks: the times span less than a decade.
+        axis.xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
+        axis.xaxis.set_minor_formatter(matplotlib.ticker.ScalarFormatter())
+        axis.tick_params(axis="x", which="minor", labelsize=7)
+        axis.set_xlabel("render time per frame (ms, median of frames, mean over views)")
+        axis.grid(True, which="both", alpha=0.3)
+    ax.set_ylabel("PSNR vs reference (dB, linear RGBA)")
+    bx.set_ylabel("pixels visibly different (%)")
+    bx.set_yscale("log")
+    ax.legend(fontsize=7, loc="lower right")
+    fig.suptitle(f"Sharp transfer function (two opacity spikes): {doc['case']} case, "
+                 f"{doc['device']}; labels: AMR fine/coarse samples per voxel", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def write_sharp(doc, docs, smooth_doc=None):
+    """<case>_tf_sharp.png and .md. The rule over both transfer functions takes the smooth side
+    from `smooth_doc`, else from <docs>/<case>.json when that exists (and says so)."""
+    import json
+
+    case = doc["case"]
+    configs = sharp_configurations(doc)
+    sharp_chart(doc, configs, docs / f"{case}_tf_sharp.png")
+    if smooth_doc is None and (docs / f"{case}.json").exists():
+        smooth_doc = json.loads((docs / f"{case}.json").read_text())
+    spikes = ", ".join(f"[{x:g}, {a:g}]" for x, a in doc["opacity"])
+    d = doc["datasets"][case]
+    lines = [
+        f"# Sharp transfer function: the {case} case ({doc['device']})",
+        "",
+        f"Made by `{doc['command']}` on {doc['date']} ({doc['machine']}); {doc['wall_s']:.0f} s "
+        f"in all. Field `{doc['field']}`; {d['tets']} tetrahedra, {d['amr_patches']} AMR patches "
+        f"on {d['amr_levels']} levels. Opacity points (normalized range): {spikes}. Errors are "
+        "against the reference method with the same transfer function at the same view and size; "
+        "`visible` and `under` as in the smooth tables (here `under` is mostly spikes "
+        "under-sampled, not cells missed).",
+        "",
+    ]
+    check = [r for r in doc["results"] if r["sweep"] == "reference_check" and "rmse" in r]
+    refs = [r for r in doc["results"] if r["sweep"] == "reference"]
+    if refs and check:
+        c = check[0]
+        lines += [f"The reference takes steps of {refs[0]['reference_step']:.4g} world units, "
+                  f"{doc['reference_refine']} times smaller than its automatic step, and a "
+                  f"{doc['reference_table']}-entry table (the scene's transfer function without "
+                  "resampling; the default 256-entry table resamples it). Its own "
+                  f"error, from view 0 rendered again at half that step: PSNR "
+                  f"{c['psnr_db']:.1f} dB, {pct(c['visible_share'])} of pixels visibly "
+                  f"different; errors near that level are the reference's.", ""]
+    lines += [
+        "## Configurations",
+        "",
+        "| configuration | ms/frame | RMSE | PSNR dB | visible | under |",
+        "|---|---|---|---|---|---|",
+    ]
+    for c in configs:
+        name = describe(c) + (" (default)" if is_default(c, doc["defaults"]) else "")
+        lines.append(f"| {name} | {c['ms']:.1f} | {c['rmse']:.2e} | {c['psnr_db']:.1f} | "
+                     f"{pct(c['visible_share'])} | {pct(c['under_count_share'])} |")
+    table = doc["defaults"]["table"]
+    lines += ["", f"## Point samples against pre-integration ({table} entries)", "",
+              "| method | AMR | point ms | point dB | point visible | preint ms | preint dB | "
+              "preint visible | preint gain dB |", "|---|---|---|---|---|---|---|---|---|"]
+    for method in ("single", "multi"):
+        by_rate = {}
+        for c in configs:
+            s = c["settings"]
+            if c["method"] == method and s["table"] == table:
+                by_rate.setdefault((s["fine"], s["coarse"]), {})[s["preintegration"]] = c
+        for (fine, coarse), pair in sorted(by_rate.items()):
+            if len(pair) != 2:
+                continue
+            p, q = pair[False], pair[True]
+            lines.append(f"| {method} | {fine:g}/{coarse:g} | {p['ms']:.1f} | {p['psnr_db']:.1f} | "
+                         f"{pct(p['visible_share'])} | {q['ms']:.1f} | {q['psnr_db']:.1f} | "
+                         f"{pct(q['visible_share'])} | {q['psnr_db'] - p['psnr_db']:+.1f} |")
+    lines += ["", "## The default on both transfer functions of this case", ""]
+    if smooth_doc is None:
+        lines.append(f"No smooth results (`{case}.json`) to join: run without `--tf sharp`.")
+    else:
+        pairs, pick, bar = both_rule(configurations(smooth_doc), configs)
+        smooth_bar, sharp_bar = bar
+        def bar_text(bar):
+            return (f"at most {pct(bar)} visible" if bar < 1.0 else
+                    f"no visible bar (no configuration reaches {pct(MAX_VISIBLE_SHARE)})")
+
+        lines += [f"Smooth results from `{smooth_doc['command']}` ({smooth_doc['date']}). The "
+                  f"rule: the fastest configuration (mean of its two times) at {MIN_PSNR_DB:g} dB "
+                  f"or better on both transfer functions, with at most {pct(MAX_VISIBLE_SHARE)} "
+                  "of pixels visibly different on each transfer function where some "
+                  f"configuration gets there. Here: smooth {bar_text(bar[0])}, sharp "
+                  f"{bar_text(bar[1])}.", "",
+                  "| configuration | smooth ms | smooth dB | smooth visible | sharp ms | sharp dB "
+                  "| sharp visible | passes |", "|---|---|---|---|---|---|---|---|"]
+        for sm, sh in pairs:
+            ok = passes(sm, smooth_bar) and passes(sh, sharp_bar)
+            mark = "**pick**" if pick is not None and sh is pick[1] else ("yes" if ok else "")
+            name = describe(sh) + (" (default)" if is_default(sh, doc["defaults"]) else "")
+            lines.append(f"| {name} | {sm['ms']:.1f} | {sm['psnr_db']:.1f} | "
+                         f"{pct(sm['visible_share'])} | {sh['ms']:.1f} | {sh['psnr_db']:.1f} | "
+                         f"{pct(sh['visible_share'])} | {mark} |")
+        lines.append("")
+        if pick is None:
+            lines.append("No configuration passes the rule on both.")
+        else:
+            lines.append(f"The pick: **{describe(pick[1])}**: smooth "
+                         f"{pick[0]['psnr_db']:.1f} dB, {pct(pick[0]['visible_share'])} visible; "
+                         f"sharp {pick[1]['psnr_db']:.1f} dB, {pct(pick[1]['visible_share'])} "
+                         "visible.")
+    if smooth_doc is not None:
+        # The smaller cases (made before this one by --all) join this one's rule.
+        sets, sources = [], []
+        for other in CASE_ORDER[: CASE_ORDER.index(case)]:
+            smooth_path, sharp_path = docs / f"{other}.json", docs / f"{other}_tf_sharp.json"
+            if smooth_path.exists() and sharp_path.exists():
+                other_smooth = json.loads(smooth_path.read_text())
+                other_sharp = json.loads(sharp_path.read_text())
+                sets += [(f"{other} smooth", configurations(other_smooth)),
+                         (f"{other} sharp", sharp_configurations(other_sharp))]
+                sources += [f"{other}: `{d['command']}` ({d['date']})"
+                            for d in (other_smooth, other_sharp)]
+        if sets:
+            sets += [(f"{case} smooth", configurations(smooth_doc)), (f"{case} sharp", configs)]
+            lines += [""] + rule_over_section(sets, doc["defaults"],
+                                              "Smaller cases from " + "; ".join(sources) + ".")
+    bad = sum(c["bound_hits"] for c in configs), sum(c["nan_pixels"] for c in configs)
+    lines += ["", f"Walk-bound hits over all points: {bad[0]}; NaN pixels: {bad[1]}.", ""]
+    (docs / f"{case}_tf_sharp.md").write_text("\n".join(lines))
