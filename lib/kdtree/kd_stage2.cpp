@@ -124,10 +124,12 @@ struct Stage2Builder {
       std::nth_element(sample, sample + samples / 2, sample + samples);
       return sample[samples / 2];
     }
-    Item* mid = first + count / 2;
-    std::nth_element(first, mid, last,
-                     [&](const Item& l, const Item& r) { return coord(l) < coord(r); });
-    return coord(*mid);
+    // The exact median of the coordinates alone (4 bytes each, not 16): split_on then moves
+    // the items once.
+    float values[kSampledMedian];
+    for (int64_t i = 0; i < count; ++i) values[i] = coord(first[i]);
+    std::nth_element(values, values + count / 2, values + count);
+    return values[count / 2];
   }
 
   // Partitions at `plane` (below goes left, as the traversal does); true when both sides
