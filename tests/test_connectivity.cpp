@@ -38,6 +38,28 @@ TetBlock shuffled_cube_tets(int n, uint32_t seed) {
   return tetrahedralize(block);
 }
 
+// Face i of a positive tetrahedron, opposite vertex i (lib/mesh/connectivity.cpp's table).
+constexpr int kFace[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
+
+// The tet glued onto face `f` of `tet` from the other side, with a new apex vertex.
+Tet glued_onto(const Tet& tet, int f, int32_t apex) {
+  return {{tet.v[kFace[f][0]], tet.v[kFace[f][2]], tet.v[kFace[f][1]], apex}};
+}
+
+// `build` must throw Error(invalid_input) whose message holds every one of `parts`.
+template <typename Build>
+void require_invalid(Build build, const std::vector<std::string>& parts) {
+  try {
+    build();
+    FAIL("expected an error");
+  } catch (const Error& e) {
+    REQUIRE(e.code() == ExitCode::invalid_input);
+    const std::string what = e.what();
+    INFO(what);
+    for (const std::string& part : parts) REQUIRE(what.find(part) != std::string::npos);
+  }
+}
+
 bool face_holds(const Tet& t, int face, int32_t v) {
   for (int i = 0; i < 4; ++i)
     if (i != face && t.v[i] == v) return true;
@@ -119,17 +141,8 @@ TEST_CASE("a lone tetrahedron is all boundary", "[connectivity]") {
 TEST_CASE("a face shared by three tetrahedra is rejected, naming them", "[connectivity]") {
   // Three tetrahedra on face (0, 1, 2): two below... one too many.
   const std::vector<Tet> tets = {{{0, 1, 2, 3}}, {{0, 2, 1, 4}}, {{5, 6, 7, 8}}, {{0, 2, 1, 9}}};
-  try {
-    build_connectivity(tets, 10, "block 'fin'");
-    FAIL("expected an error");
-  } catch (const Error& e) {
-    REQUIRE(e.code() == ExitCode::invalid_input);
-    const std::string what = e.what();
-    INFO(what);
-    REQUIRE(what.find("block 'fin'") != std::string::npos);
-    REQUIRE(what.find("(0, 1, 2)") != std::string::npos);
-    REQUIRE(what.find("3 tetrahedra (0, 1, 3)") != std::string::npos);
-  }
+  require_invalid([&] { build_connectivity(tets, 10, "block 'fin'"); },
+                  {"block 'fin'", "(0, 1, 2)", "3 tetrahedra (0, 1, 3)"});
 }
 
 TEST_CASE("tetrahedra with bad vertex ids are rejected", "[connectivity]") {
@@ -185,11 +198,7 @@ TEST_CASE("updating connectivity from the base equals a full build", "[connectiv
       int f = 0;
       while (f < 4 && base_neighbors[t].n[f] != -1) ++f;
       if (f == 4) continue;
-      const Tet& tet = mesh.tets[t];
-      static constexpr int kFace[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
-      const int32_t apex = static_cast<int32_t>(mesh.points.size());
-      // The face seen from the other side: reversed orientation.
-      step.push_back({{tet.v[kFace[f][0]], tet.v[kFace[f][2]], tet.v[kFace[f][1]], apex}});
+      step.push_back(glued_onto(mesh.tets[t], f, static_cast<int32_t>(mesh.points.size())));
       break;
     }
     const uint64_t vertex_count = mesh.points.size() + 1;
@@ -212,21 +221,13 @@ TEST_CASE("an updated mesh with a new tet on a kept interior face is rejected", 
     if (f < 4) break;
   }
   REQUIRE(t < mesh.tets.size());
-  static constexpr int kFace[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
-  const Tet& tet = mesh.tets[t];
   std::vector<Tet> step = mesh.tets;
-  const int32_t apex = static_cast<int32_t>(mesh.points.size());
-  step.push_back({{tet.v[kFace[f][0]], tet.v[kFace[f][2]], tet.v[kFace[f][1]], apex}});
+  step.push_back(glued_onto(mesh.tets[t], f, static_cast<int32_t>(mesh.points.size())));
   std::vector<int64_t> previous(step.size(), -1);
   for (size_t i = 0; i < mesh.tets.size(); ++i) previous[i] = static_cast<int64_t>(i);
-  try {
-    update_connectivity(step, mesh.points.size() + 1, base_neighbors, previous, "block 'fin'");
-    FAIL("expected an error");
-  } catch (const Error& e) {
-    REQUIRE(e.code() == ExitCode::invalid_input);
-    const std::string what = e.what();
-    INFO(what);
-    REQUIRE(what.find("block 'fin'") != std::string::npos);
-    REQUIRE(what.find("shared by 3 tetrahedra") != std::string::npos);
-  }
+  require_invalid(
+      [&] {
+        update_connectivity(step, mesh.points.size() + 1, base_neighbors, previous, "block 'fin'");
+      },
+      {"block 'fin'", "shared by 3 tetrahedra"});
 }
