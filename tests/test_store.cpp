@@ -184,6 +184,37 @@ TEST_CASE("canonical order puts base tets first in base order", "[store]") {
   }
 }
 
+TEST_CASE("canonical order of a step in base order with cells gone and new ones between",
+          "[store]") {
+  const StepBlock base = hv::test::cube_block("b", 2, Vec3f(0, 0, 0), 1.0f);
+  // The walk through the base matches the prefix up to the first new tet; the rest is sorted.
+  std::vector<Tet> step;
+  for (size_t i = 0; i < base.tets.size(); ++i) {
+    if (i == base.tets.size() / 2) step.push_back({{0, 1, 2, 26}});  // new, in the middle
+    if (i % 7 == 3) continue;                                        // gone
+    step.push_back(base.tets[i]);
+  }
+  std::swap(step[step.size() - 1], step[step.size() - 2]);  // and two out of order
+  const CanonicalTetOrder canonical = canonical_tet_order(base.tets, step);
+  REQUIRE(canonical.order.size() == step.size());
+  size_t matched = 0;
+  int64_t last = -1;
+  for (size_t i = 0; i < step.size(); ++i) {
+    const int64_t b = canonical.base_of[i];
+    const Tet& t = step[canonical.order[i]];
+    if (b < 0) {
+      CHECK(t.v[3] == 26);
+      CHECK(i == step.size() - 1);  // the new tet last
+      continue;
+    }
+    ++matched;
+    CHECK(b > last);  // base order
+    last = b;
+    CHECK(std::memcmp(&base.tets[size_t(b)], &t, sizeof(Tet)) == 0);
+  }
+  CHECK(matched == step.size() - 1);
+}
+
 TEST_CASE("base + delta reproduces every step bit for bit", "[store]") {
   for (Codec codec : {Codec::none, Codec::zstd}) {
     INFO("codec " << int(codec));

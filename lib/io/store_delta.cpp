@@ -34,52 +34,59 @@ IdsKey key_of(const BoundaryTriangle& b, size_t i) {
   return {{b.v[0], b.v[1], b.v[2], b.tet}, static_cast<uint32_t>(i)};
 }
 
+// Keys of items[k] for the k in `which`, sorted.
 template <typename T>
-std::vector<IdsKey> sorted_keys(const std::vector<T>& items) {
-  std::vector<IdsKey> keys(items.size());
-  parallel_for(0, int64_t(items.size()), [&](int64_t i) { keys[i] = key_of(items[i], i); });
+std::vector<IdsKey> sorted_keys(const std::vector<T>& items, const std::vector<uint32_t>& which) {
+  std::vector<IdsKey> keys(which.size());
+  parallel_for(0, int64_t(which.size()),
+               [&](int64_t k) { keys[k] = key_of(items[which[k]], which[k]); });
   tbb::parallel_sort(keys.begin(), keys.end(), key_less);
   return keys;
 }
 
 // For each step element the index of an equal base element, -1 if none, each base element
-// matched once (valid meshes have no repeats, so the matching is then unique). Sorting both sides
-// and merging is several times faster than hashing millions of elements, and parallel.
+// matched once (valid meshes have no repeats, so the matching is then unique).
+//
+// Steps mostly keep the base's order: an unchanged block, a block that lost elements
+// (blanked cells), or one in canonical order (base order, then new elements). A walk through
+// the base in order matches the longest such prefix of the step; the rest of the step is
+// matched against the base elements the walk left by sorting both and merging (several times
+// faster than hashing millions of elements, and parallel).
 template <typename T>
 std::vector<int64_t> match(const std::vector<T>& base, const std::vector<T>& step) {
   HV_CHECK(base.size() < (1ull << 32) && step.size() < (1ull << 32));
   std::vector<int64_t> step_to_base(step.size(), -1);
-  // The common case (a block whose topology did not change) needs no sort; repeats, which a
-  // valid mesh has not, would then be matched in place (any matching rebuilds the same step).
   if (base.size() == step.size() &&
       std::memcmp(base.data(), step.data(), base.size() * sizeof(T)) == 0) {
     for (size_t i = 0; i < step.size(); ++i) step_to_base[i] = int64_t(i);
     return step_to_base;
   }
-  // Next most common: the base's order with some elements gone (blanked cells). One walk
-  // finds it; a step element not found ahead in the base ends the walk and the sort decides.
-  {
-    size_t i = 0, j = 0;
-    while (j < step.size()) {
-      while (i < base.size() && std::memcmp(&base[i], &step[j], sizeof(T)) != 0) ++i;
-      if (i == base.size()) break;
-      step_to_base[j++] = int64_t(i++);
-    }
-    if (j == step.size()) return step_to_base;
-    std::fill(step_to_base.begin(), step_to_base.end(), -1);
+  std::vector<uint8_t> taken(base.size(), 0);
+  size_t j = 0;
+  for (size_t i = 0; j < step.size(); ++j, ++i) {
+    while (i < base.size() && std::memcmp(&base[i], &step[j], sizeof(T)) != 0) ++i;
+    if (i == base.size()) break;
+    step_to_base[j] = int64_t(i);
+    taken[i] = 1;
   }
-  const std::vector<IdsKey> a = sorted_keys(base), b = sorted_keys(step);
-  size_t i = 0, j = 0;
-  while (i < a.size() && j < b.size()) {
-    if (same_ids(a[i], b[j])) {
-      step_to_base[b[j].index] = a[i].index;
-      const IdsKey& k = a[i];
-      while (i < a.size() && same_ids(a[i], k)) ++i;
-      while (j < b.size() && same_ids(b[j], k)) ++j;
-    } else if (key_less(a[i], b[j])) {
-      ++i;
+  if (j == step.size()) return step_to_base;
+
+  std::vector<uint32_t> base_left, step_left;
+  for (size_t i = 0; i < base.size(); ++i)
+    if (!taken[i]) base_left.push_back(static_cast<uint32_t>(i));
+  for (size_t k = j; k < step.size(); ++k) step_left.push_back(static_cast<uint32_t>(k));
+  const std::vector<IdsKey> a = sorted_keys(base, base_left), b = sorted_keys(step, step_left);
+  size_t ia = 0, ib = 0;
+  while (ia < a.size() && ib < b.size()) {
+    if (same_ids(a[ia], b[ib])) {
+      step_to_base[b[ib].index] = a[ia].index;
+      const IdsKey& k = a[ia];
+      while (ia < a.size() && same_ids(a[ia], k)) ++ia;
+      while (ib < b.size() && same_ids(b[ib], k)) ++ib;
+    } else if (key_less(a[ia], b[ib])) {
+      ++ia;
     } else {
-      ++j;
+      ++ib;
     }
   }
   return step_to_base;
