@@ -26,7 +26,7 @@ MIN_PSNR_DB = 40.0  # the accuracy a default must reach (issue 9)
 # Every configuration passes 40 dB on the synthetic turbine, so the default is chosen with a
 # second bar as well: at most this share of pixels visibly different (one 8-bit level).
 MAX_VISIBLE_SHARE = 0.01
-POINT_TABLE = 256  # the renderer's default table, through which point samples read the TF
+POINT_TABLE = 1024  # the renderer's default table (DEFAULTS), through which point samples read the TF
 CASE_ORDER = ("tiny", "small", "large")
 ERROR_SWEEPS = ("default", "amr_sampling", "preintegration", "kd_leaf", "amr_storage")
 METHOD_COLOURS = {"single": "tab:blue", "multi": "tab:orange", "reference": "tab:gray"}
@@ -504,8 +504,8 @@ def write_sharp(doc, docs, smooth_doc=None):
         c = check[0]
         lines += [f"The reference takes steps of {refs[0]['reference_step']:.4g} world units, "
                   f"{doc['reference_refine']} times smaller than its automatic step, and a "
-                  f"{doc['reference_table']}-entry table (the scene's transfer function without "
-                  "resampling; the default 256-entry table resamples it). Its own "
+                  f"{doc['reference_table']}-entry table (the scene's 1024-entry transfer function "
+                  "without resampling; the smaller swept tables resample it). Its own "
                   f"error, from view 0 rendered again at half that step: PSNR "
                   f"{c['psnr_db']:.1f} dB, {pct(c['visible_share'])} of pixels visibly "
                   f"different; errors near that level are the reference's.", ""]

@@ -49,7 +49,7 @@ TEST_CASE("an empty scene has the documented defaults", "[scene]") {
   CHECK(scene.fine_samples_per_voxel == 2.0f);
   CHECK(scene.coarse_samples_per_voxel == 10.0f);
   CHECK(scene.preintegration);
-  CHECK(scene.preintegration_table_size == 256);
+  CHECK(scene.preintegration_table_size == 1024);
   CHECK(scene.reference_step == 0.0f);
   CHECK(scene.frame_rate == 24.0);
   CHECK(scene.frame_count == 0);

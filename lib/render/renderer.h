@@ -54,7 +54,7 @@ struct RenderSettings {
   // to preintegration_table_size entries (lib/render/preintegration.h); false: one point
   // sample per segment (its midpoint), the classic post-classified ray caster.
   bool preintegration = true;
-  int preintegration_table_size = 256;
+  int preintegration_table_size = 1024;
   float reference_step = 0.0f;  // world units; 0: automatic (a fifth of the finest cell)
   Vec4f background{0.0f, 0.0f, 0.0f, 0.0f};  // premultiplied linear RGBA behind the volume
 };

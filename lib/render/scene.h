@@ -37,7 +37,7 @@ struct Scene {
   Method method = Method::multi_pass;
   float fine_samples_per_voxel = 2.0f, coarse_samples_per_voxel = 10.0f;
   bool preintegration = true;
-  int preintegration_table_size = 256;
+  int preintegration_table_size = 1024;
   float reference_step = 0.0f;
 
   double frame_rate = 24.0;  // output frames per movie second (camera time = frame / rate)
