@@ -12,6 +12,9 @@ From the sharp transfer function's document (<docs>/<case>_tf_sharp.json):
 """
 
 import math
+import os
+import platform
+import subprocess
 
 import matplotlib
 
@@ -29,6 +32,32 @@ ERROR_SWEEPS = ("default", "amr_sampling", "preintegration", "kd_leaf", "amr_sto
 METHOD_COLOURS = {"single": "tab:blue", "multi": "tab:orange", "reference": "tab:gray"}
 SWEEP_MARKERS = {"default": "*", "amr_sampling": "o", "preintegration": "s", "kd_leaf": "^",
                  "amr_storage": "D"}
+
+
+def machine_description():
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    text = f"{cpu}, {os.cpu_count()} cores"
+    try:
+        gpu = subprocess.run(["nvidia-smi", "--query-gpu=name", "--format=csv,noheader"],
+                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+                             timeout=20).stdout.strip()
+        if gpu:
+            text += ", GPU " + gpu.splitlines()[0]
+    except (OSError, subprocess.SubprocessError):
+        pass
+    try:
+        text += f", load average {os.getloadavg()[0]:.1f} at the end"
+    except OSError:
+        pass
+    return text
 
 
 def describe(config):
