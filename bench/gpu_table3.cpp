@@ -10,12 +10,15 @@
 //  4. per method and storage (and multi-pass launch): render time at --image (median of
 //     --frames), with the demo scene's view and transfer function (rows 10-11);
 //  5. accuracy at --check-size: each GPU image against the CPU image of the same settings
-//     (MSE, linear RGBA) and against the reference integrator (PSNR).
+//     (MSE, linear RGBA) and against the reference integrator (RMSE, PSNR, visible share);
+//  6. with --sweep, issue 9's settings sweep on the GPU: per method, AMR samples per voxel,
+//     pre-integration off and its table size, each timed at --image and measured as in 5.
 // Without a GPU the steps 3-4 run on the CPU backend (to check the driver anywhere).
 //
 //   bench_gpu_table3 --size tiny|small|large --dir DIR [--image 1024] [--frames 5]
 //                    [--check-size 256] [--steps 2] [--threads 0] [--compress none|zstd]
 //                    [--scene configs/turbine_orbit.toml] [--skip-cpu] [--preprocess-only]
+//                    [--sweep]
 //
 // Prints one JSON object on stdout and a readable summary on stderr.
 #include <fcntl.h>
@@ -51,6 +54,7 @@ using namespace hv;
 using hv::bench::median;
 using hv::bench::mse;
 using hv::bench::psnr;
+using hv::bench::visible_share;
 
 namespace {
 
@@ -103,6 +107,34 @@ struct Config {
   Method method;
   std::string storage;
   std::string launch;
+};
+
+// An image's error against the reference (the CPU reference integrator at the check size).
+nlohmann::json error_json(const FrameImage& image, const FrameImage& reference) {
+  const double e = mse(image, reference);
+  return {{"rmse", std::sqrt(e)},
+          {"psnr_vs_reference", psnr(e)},
+          {"visible_share", visible_share(image, reference)}};
+}
+
+// One point of the settings sweep (issue 9): what changes from the scene's settings.
+struct SweepPoint {
+  const char* sweep;
+  float fine = 0.0f, coarse = 0.0f;  // AMR samples per voxel (0: the scene's)
+  bool preintegration = true;
+  int table = 0;  // 0: the scene's
+};
+
+const SweepPoint kSweep[] = {
+    {"default"},
+    {"amr_sampling", 0.5f, 2.5f},
+    {"amr_sampling", 1.0f, 5.0f},
+    {"amr_sampling", 4.0f, 20.0f},
+    {"amr_sampling", 8.0f, 40.0f},
+    {"preintegration", 0.0f, 0.0f, false},
+    {"preintegration", 0.0f, 0.0f, true, 64},
+    {"preintegration", 0.0f, 0.0f, true, 256},
+    {"preintegration", 0.0f, 0.0f, true, 4096},
 };
 
 // Issue 6's benchmark with the GPU level: frames over steps 0,1,2,0,1,2,... through a cache
@@ -176,7 +208,7 @@ int main(int argc, char** argv) {
   CLI::App app{"The paper's Tables 2 and 3 on the synthetic turbine", "bench_gpu_table3"};
   std::string size_name = "tiny", dir, compress = "none", scene_path = "configs/turbine_orbit.toml";
   int image = 1024, frames = 5, check_size = 256, steps = 2, threads = 0;
-  bool skip_cpu = false, preprocess_only = false, pregenerate = false;
+  bool skip_cpu = false, preprocess_only = false, pregenerate = false, sweep = false;
   int stream_frames = 0;
   app.add_option("--size", size_name)->check(CLI::IsMember({"tiny", "small", "large"}));
   app.add_option("--dir", dir, "Scratch directory for the store (replaced)")->required();
@@ -196,9 +228,17 @@ int main(int argc, char** argv) {
   app.add_flag("--pregenerate", pregenerate,
                "Make every step in memory first, so the preprocessing wall time per step (steps "
                "overlapped as in hv-preprocess) is measured without the generator");
+  app.add_flag("--sweep", sweep,
+               "Issue 9's settings sweep: per method, AMR samples per voxel, pre-integration "
+               "off and its table size, timed and measured against the reference");
   bool verbose = false;
   app.add_flag("-v,--verbose", verbose, "Log every step's stage times");
   CLI11_PARSE(app, argc, argv);
+  if (sweep && skip_cpu) {
+    std::fprintf(stderr,
+                 "bench_gpu_table3: --sweep measures against the CPU reference: drop --skip-cpu\n");
+    return int(ExitCode::usage);
+  }
   spdlog::set_level(verbose ? spdlog::level::debug : spdlog::level::warn);
 
   try {
@@ -377,7 +417,7 @@ int main(int argc, char** argv) {
                       : config.method == Method::multi_pass ? 1
                                                             : 2;
         row["mse_vs_cpu"] = mse(small, cpu_images[m]);
-        row["psnr_vs_reference"] = psnr(mse(small, reference));
+        row.update(error_json(small, reference));
       }
       std::fprintf(stderr,
                    "%-11s %-8s %-10s upload %8.1f ms (AMR %7.1f, pack %7.1f) %6.1f MB  frame "
@@ -387,6 +427,49 @@ int main(int argc, char** argv) {
                    double(step_times.device_bytes) / 1e6, median(frame_ms), median(kernel_ms),
                    row.value("mse_vs_cpu", -1.0));
       out["runs"].push_back(row);
+    }
+    // 6. The settings sweep, with the default AMR storage and launch.
+    for (const Method method : {Method::single_pass, Method::multi_pass}) {
+      if (!sweep) break;
+      const HostStep& host = method == Method::multi_pass ? step_mpm : step_spm;
+      Renderer renderer;
+      if (gpu) renderer.use_cuda({"texture", "per-pass"});
+      renderer.set_step(host.view());
+      for (const SweepPoint& point : kSweep) {
+        RenderSettings settings = settings_for(method);
+        if (point.fine > 0) {
+          settings.fine_samples_per_voxel = point.fine;
+          settings.coarse_samples_per_voxel = point.coarse;
+        }
+        settings.preintegration = point.preintegration;
+        if (point.table > 0) settings.preintegration_table_size = point.table;
+        renderer.render(camera, settings);  // warm-up (tables)
+        std::vector<double> frame_ms, kernel_ms;
+        for (int f = 0; f < frames; ++f) {
+          frame_ms.push_back(renderer.render(camera, settings).stats.ms);
+          kernel_ms.push_back(renderer.gpu_times().kernel_ms);
+        }
+        nlohmann::json row{{"sweep", point.sweep},
+                           {"method", method_name(method)},
+                           {"amr_storage", gpu ? "texture" : "cpu"},
+                           {"fine", settings.fine_samples_per_voxel},
+                           {"coarse", settings.coarse_samples_per_voxel},
+                           {"preintegration", settings.preintegration},
+                           {"table", settings.preintegration_table_size},
+                           {"image", image},
+                           {"frame_ms_median", median(frame_ms)},
+                           {"kernel_ms_median", median(kernel_ms)}};
+        row.update(error_json(renderer.render(check_camera, settings), reference));
+        std::fprintf(
+            stderr, "sweep %-11s AMR %g/%g %-14s frame %8.2f ms  PSNR %5.1f dB  visible %5.2f%%\n",
+            method_name(method), settings.fine_samples_per_voxel, settings.coarse_samples_per_voxel,
+            settings.preintegration
+                ? ("preint " + std::to_string(settings.preintegration_table_size)).c_str()
+                : "point samples",
+            median(frame_ms), row["psnr_vs_reference"].get<double>(),
+            100.0 * row["visible_share"].get<double>());
+        out["sweep"].push_back(row);
+      }
     }
     if (stream_frames > 0)
       out["stream"] =
