@@ -588,3 +588,80 @@ def write_sharp(doc, docs, smooth_doc=None):
     bad = sum(c["bound_hits"] for c in configs), sum(c["nan_pixels"] for c in configs)
     lines += ["", f"Walk-bound hits over all points: {bad[0]}; NaN pixels: {bad[1]}.", ""]
     (docs / f"{case}_tf_sharp.md").write_text("\n".join(lines))
+
+
+# The GPU's results: bench_gpu_table3 --sweep's JSON (scripts/gpu-check's table3-<case>.json).
+
+def gpu_doc(table3, command):
+    """bench_gpu_table3's JSON as a results document: each AMR storage run (issue 9's AMR storage
+    sweep) and each sweep row becomes one point at view 0, errors against the CPU reference."""
+    results = []
+
+    def point(row, sweep, settings):
+        storage = row["amr_storage"]
+        if row["method"] == "multi" and row.get("multi_pass_launch", "per-pass") != "per-pass":
+            storage += ", " + row["multi_pass_launch"]
+        results.append({
+            "sweep": sweep, "case": table3["case"], "method": row["method"], "view": 0,
+            "size": row["image"], "settings": settings, "amr_storage": storage,
+            "render_ms": row["frame_ms_median"], "kernel_ms": row.get("kernel_ms_median", 0.0),
+            "rmse": row["rmse"], "psnr_db": row["psnr_vs_reference"],
+            "visible_share": row["visible_share"], "under_count_share": 0.0,
+            "bound_hits": 0, "nan_pixels": 0})
+
+    defaults = table3.get("defaults")
+    for row in table3.get("sweep", []):
+        settings = {"fine": row["fine"], "coarse": row["coarse"],
+                    "preintegration": row["preintegration"], "table": row["table"], "leaf": 16}
+        if row["sweep"] == "default":
+            defaults = defaults or dict(settings)
+        point(row, row["sweep"], settings)
+    if defaults:
+        for row in table3.get("runs", []):
+            if row["method"] != "reference" and "rmse" in row:
+                point(row, "amr_storage", dict(defaults))
+    return {"case": table3["case"], "device": f"GPU {table3.get('gpu', '?')}",
+            "command": command, "defaults": defaults or {}, "results": results,
+            "table3": table3}
+
+
+def write_gpu(table3, docs, command):
+    """<case>_cuda.md and <case>_cuda_pareto.png from one bench_gpu_table3 --sweep JSON."""
+    doc = gpu_doc(table3, command)
+    case = doc["case"]
+    configs = configurations(doc)
+    chosen = choose_default(configs)
+    pareto_chart(doc, configs, chosen, docs / f"{case}_cuda_pareto.png")
+    t3 = doc["table3"]
+    lines = [
+        f"# Speed against accuracy on the GPU: the {case} case",
+        "",
+        f"Made by `{command}` ({doc['device']}; {t3.get('tets', '?')} tetrahedra, "
+        f"{t3.get('amr_patches', '?')} AMR patches). Each point is timed at its image size "
+        "(median of the frames) and measured at the check size against the CPU reference "
+        "integrator: RMSE and PSNR over linear RGBA, `visible` as in the CPU tables.",
+        "",
+        "## Configurations (the Pareto chart)",
+        "",
+        "| configuration | ms/frame | RMSE | PSNR dB | visible | front |",
+        "|---|---|---|---|---|---|",
+    ]
+    for c in configs:
+        name = describe(c) + (" (default)" if c["settings"] == doc["defaults"]
+                              and c["amr_storage"] == "texture" else "")
+        lines.append(f"| {name} | {c['ms']:.2f} | {c['rmse']:.2e} | {c['psnr_db']:.1f} | "
+                     f"{pct(c['visible_share'])} | {'**yes**' if c['front'] else ''} |")
+    if chosen:
+        lines += ["", f"Fastest on the front at {MIN_PSNR_DB:g} dB (and at most "
+                  f"{pct(MAX_VISIBLE_SHARE)} visible where one gets there): **{describe(chosen)}**, "
+                  f"{chosen['ms']:.2f} ms/frame, {chosen['psnr_db']:.1f} dB."]
+    lines += ["", "## AMR storage (host to GPU, and the frame)", "",
+              "| method | AMR storage | launch | upload ms | AMR upload ms | pack ms | device MB | "
+              "frame ms | kernel ms | PSNR dB |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in t3.get("runs", []):
+        lines.append(f"| {r['method']} | {r['amr_storage']} | {r.get('multi_pass_launch', '')} | "
+                     f"{r['upload_ms']:.1f} | {r['amr_upload_ms']:.1f} | {r['pack_ms']:.1f} | "
+                     f"{r['device_bytes'] / 1e6:.1f} | {r['frame_ms_median']:.2f} | "
+                     f"{r['kernel_ms_median']:.2f} | {r.get('psnr_vs_reference', float('nan')):.1f} |")
+    lines.append("")
+    (docs / f"{case}_cuda.md").write_text("\n".join(lines))
