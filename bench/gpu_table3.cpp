@@ -429,8 +429,10 @@ int main(int argc, char** argv) {
       out["runs"].push_back(row);
     }
     // 6. The settings sweep, with the default AMR storage and launch.
-    for (const Method method : {Method::single_pass, Method::multi_pass}) {
-      if (!sweep) break;
+    const std::vector<Method> swept =
+        sweep ? std::vector<Method>{Method::single_pass, Method::multi_pass}
+              : std::vector<Method>{};
+    for (const Method method : swept) {
       const HostStep& host = method == Method::multi_pass ? step_mpm : step_spm;
       Renderer renderer;
       if (gpu) renderer.use_cuda({"texture", "per-pass"});

@@ -26,7 +26,7 @@ MIN_PSNR_DB = 40.0  # the accuracy a default must reach (issue 9)
 # Every configuration passes 40 dB on the synthetic turbine, so the default is chosen with a
 # second bar as well: at most this share of pixels visibly different (one 8-bit level).
 MAX_VISIBLE_SHARE = 0.01
-POINT_TABLE = 1024  # the renderer's default table (DEFAULTS), through which point samples read the TF
+POINT_TABLE = 1024  # the default table (DEFAULTS), through which point samples read the TF
 CASE_ORDER = ("tiny", "small", "large")
 ERROR_SWEEPS = ("default", "amr_sampling", "preintegration", "kd_leaf", "amr_storage")
 METHOD_COLOURS = {"single": "tab:blue", "multi": "tab:orange", "reference": "tab:gray"}
@@ -609,20 +609,18 @@ def gpu_doc(table3, command):
             "visible_share": row["visible_share"], "under_count_share": 0.0,
             "bound_hits": 0, "nan_pixels": 0})
 
-    defaults = table3.get("defaults")
-    for row in table3.get("sweep", []):
+    defaults = {}  # the scene's settings: the sweep's "default" row, and every storage run's
+    for row in table3["sweep"]:
         settings = {"fine": row["fine"], "coarse": row["coarse"],
                     "preintegration": row["preintegration"], "table": row["table"], "leaf": 16}
         if row["sweep"] == "default":
-            defaults = defaults or dict(settings)
+            defaults = settings
         point(row, row["sweep"], settings)
-    if defaults:
-        for row in table3.get("runs", []):
-            if row["method"] != "reference" and "rmse" in row:
-                point(row, "amr_storage", dict(defaults))
+    for row in table3.get("runs", []):
+        if row["method"] != "reference" and "rmse" in row:
+            point(row, "amr_storage", dict(defaults))
     return {"case": table3["case"], "device": f"GPU {table3.get('gpu', '?')}",
-            "command": command, "defaults": defaults or {}, "results": results,
-            "table3": table3}
+            "command": command, "defaults": defaults, "results": results, "table3": table3}
 
 
 def write_gpu(table3, docs, command):
