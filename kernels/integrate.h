@@ -45,6 +45,15 @@ HV_HOST_DEVICE inline Vec4f tf_lookup(const TfView& tf, float s) {
   return a * (1.0f - w) + b * w;
 }
 
+// True when every value between s0 and s1 lies in a clear range of the table (TfView's
+// clear_below / clear_above): the segment then adds nothing, whatever its shading and length,
+// by either integrator. False for non-finite values (integrate_segment reports them).
+HV_HOST_DEVICE inline bool segment_clear(const TfView& tf, float s0, float s1) {
+  const float x0 = (s0 - tf.tf_min) * tf.scale, x1 = (s1 - tf.tf_min) * tf.scale;
+  return (x0 <= tf.clear_below && x1 <= tf.clear_below) ||
+         (x0 >= tf.clear_above && x1 >= tf.clear_above);
+}
+
 // Shading terms at one point: D multiplies the transfer-function colour, S is added (white).
 struct ShadeTerms {
   float diffuse = 1.0f;

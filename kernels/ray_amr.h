@@ -25,8 +25,28 @@ struct LeafMarch {
   int32_t has_prev = 0;  // a sample before t_cell exists (t_prev, s_prev, sh_prev)
   float t_prev = 0.0f;
   float s_prev = 0.0f;
-  ShadeTerms sh_prev;
+  ShadeTerms sh_prev;  // valid when sh_prev_ready (else prev_shade computes it)
+  int32_t sh_prev_ready = 0;
 };
+
+// The shading terms of an AMR sample (its gradient is six more samples, so the march takes
+// them only for the ends of segments that can show).
+HV_HOST_DEVICE inline ShadeTerms amr_shade(const RenderParams& params, const AmrPatchView& patch,
+                                           const Vec3f& p, const Vec3f& ray_dir) {
+  if (params.shade.enabled == 0) return ShadeTerms{};
+  return shade_terms(params.shade, amr_gradient(params.step, patch, p), ray_dir);
+}
+
+// The previous sample's shading terms, computed now if the march skipped them.
+HV_HOST_DEVICE inline const ShadeTerms& prev_shade(const RenderParams& params, const Ray& ray,
+                                                   LeafMarch& m) {
+  if (!m.sh_prev_ready) {
+    m.sh_prev =
+        amr_shade(params, params.step.patches[m.patch], ray.origin + ray.dir * m.t_prev, ray.dir);
+    m.sh_prev_ready = 1;
+  }
+  return m.sh_prev;
+}
 
 // Marches the leaf over [t_near, t_far]. When start_tet >= 0, sample points at or after
 // probe_from are first located in the near-body grid, and the march stops at the first one
@@ -42,7 +62,6 @@ HV_HOST_DEVICE inline LeafMarch march_leaf(const RenderParams& params, const Ray
                 ? static_cast<int32_t>(patch_id)
                 : -1;
   if (m.patch < 0 && start_tet < 0) return m;  // empty space
-  const bool shading = params.shade.enabled != 0;
   // Without a patch the samples only probe for the grid: at least four per leaf crossing.
   const float dt = m.patch >= 0 ? amr_step(params, step.patches[m.patch])
                                 : min_of(params.empty_step, 0.25f * (t_far - t_near));
@@ -60,19 +79,26 @@ HV_HOST_DEVICE inline LeafMarch march_leaf(const RenderParams& params, const Ray
     if (m.patch >= 0) {
       const AmrPatchView& patch = step.patches[m.patch];
       const float s = amr_sample(step, patch, p);
-      const ShadeTerms sh =
-          shading ? shade_terms(params.shade, amr_gradient(step, patch, p), ray.dir) : ShadeTerms{};
+      ShadeTerms sh;
+      int32_t sh_ready = 0;
       if (m.has_prev) {
         ++stats.steps;
-        if (!integrate_segment(params, m.s_prev, s, m.sh_prev, sh, m.t_prev, t - m.t_prev, acc)) {
-          ++stats.nan_samples;
+        // A clear segment adds nothing: its ends are shaded only if a later segment shows.
+        if (!segment_clear(params.tf, m.s_prev, s)) {
+          sh = amr_shade(params, patch, p, ray.dir);
+          sh_ready = 1;
+          if (!integrate_segment(params, m.s_prev, s, prev_shade(params, ray, m), sh, m.t_prev,
+                                 t - m.t_prev, acc)) {
+            ++stats.nan_samples;
+          }
+          if (is_opaque(acc)) return m;
         }
-        if (is_opaque(acc)) return m;
       }
       m.has_prev = 1;
       m.t_prev = t;
       m.s_prev = s;
       m.sh_prev = sh;
+      m.sh_prev_ready = sh_ready;
     }
     if (t >= t_far) return m;
     const float next = min_of(t + dt, t_far);

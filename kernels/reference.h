@@ -19,7 +19,8 @@
 
 namespace hv {
 
-// Scalar and gradient at p; false where no grid covers p.
+// Scalar and gradient at p; false where no grid covers p. An AMR value in a clear range of the
+// transfer function (segment_clear) shows nothing, so its gradient is left zero.
 HV_HOST_DEVICE inline bool sample_exact(const RenderParams& params, const Vec3f& p, float& value,
                                         Vec3f& gradient) {
   const StepView& step = params.step;
@@ -31,7 +32,9 @@ HV_HOST_DEVICE inline bool sample_exact(const RenderParams& params, const Vec3f&
   const int32_t patch = amr_patch_at(step, p);
   if (patch < 0) return false;
   value = amr_sample(step, step.patches[patch], p);
-  gradient = params.shade.enabled ? amr_gradient(step, step.patches[patch], p) : Vec3f{};
+  gradient = params.shade.enabled && !segment_clear(params.tf, value, value)
+                 ? amr_gradient(step, step.patches[patch], p)
+                 : Vec3f{};
   return true;
 }
 
@@ -62,6 +65,7 @@ HV_HOST_DEVICE inline void reference_pixel(const RenderParams& params, int px, i
         ++stats.nan_samples;
         continue;
       }
+      if (segment_clear(params.tf, s, s)) continue;  // adds nothing
       integrate_point(params.tf, s, shade_terms(params.shade, g, ray.dir), ta, len, acc);
     }
   }

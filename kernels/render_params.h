@@ -22,6 +22,12 @@ struct TfView {
   Span<const Vec4f> entries;
   float tf_min = 0.0f;
   float scale = 1.0f;
+  // Table coordinates ((s - tf_min) * scale) at or below which, and at or above which, every
+  // entry's extinction is zero (lib/render/preintegration.cpp, make_tf_view): a segment whose
+  // values all lie there adds nothing, so its ends need no shading (segment_clear). The
+  // defaults claim no such range.
+  float clear_below = -3.0e38f;
+  float clear_above = 3.0e38f;
 };
 
 // Blinn-Phong parameters (renderer.h Lighting), the light direction resolved to a unit world

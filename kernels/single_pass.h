@@ -39,7 +39,7 @@ HV_HOST_DEVICE inline void single_pass_pixel(const RenderParams& params, int px,
     for (; n < params.max_walk_steps; ++n) {
       if (!kd_next_leaf(step.kd_nodes, ray, trav, leaf, tn, tf)) break;
       const int32_t start_tet = step.has_near_body() ? step.kd_nodes[leaf].child_or_tet : -1;
-      const LeafMarch m = march_leaf(params, ray, leaf, tn, tf, start_tet, probe_from, acc, stats);
+      LeafMarch m = march_leaf(params, ray, leaf, tn, tf, start_tet, probe_from, acc, stats);
       if (is_opaque(acc)) break;
       if (m.cell < 0) continue;
       // Walk back from the located point to where the ray entered the grid (at most to the
@@ -64,11 +64,10 @@ HV_HOST_DEVICE inline void single_pass_pixel(const RenderParams& params, int px,
         const AmrPatchView& patch = step.patches[m.patch];
         const Vec3f pe = ray.origin + ray.dir * t_entry;
         const float s = amr_sample(step, patch, pe);
-        const ShadeTerms sh =
-            params.shade.enabled ? shade_terms(params.shade, amr_gradient(step, patch, pe), ray.dir)
-                                 : ShadeTerms{};
         ++stats.steps;
-        if (!integrate_segment(params, m.s_prev, s, m.sh_prev, sh, m.t_prev, t_entry - m.t_prev,
+        if (!segment_clear(params.tf, m.s_prev, s) &&
+            !integrate_segment(params, m.s_prev, s, prev_shade(params, ray, m),
+                               amr_shade(params, patch, pe, ray.dir), m.t_prev, t_entry - m.t_prev,
                                acc)) {
           ++stats.nan_samples;
         }

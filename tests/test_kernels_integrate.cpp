@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "kernels/integrate.h"
+#include "render/preintegration.h"
 
 using namespace hv;
 
@@ -173,4 +174,49 @@ TEST_CASE("shade_terms: two-sided Blinn-Phong, flat where the gradient vanishes"
   const ShadeTerms flat = shade_terms(shade, {0, 0, 0}, view);
   CHECK(flat.diffuse == Approx(0.8f));
   CHECK(flat.specular == 0.0f);
+}
+
+TEST_CASE("clear ranges: zero extinction at the table's ends, and such segments add nothing",
+          "[kernels][integrate]") {
+  // Table coordinates equal the values here (7 entries over [0, 6]).
+  const std::vector<Vec4f> entries{{1, 0, 0, 0},    {0, 1, 0, 0}, {0, 0, 1, 0.5f}, {1, 1, 0, 0},
+                                   {0, 1, 1, 1.0f}, {1, 0, 1, 0}, {1, 1, 1, 0}};
+  const TfView tf = make_tf_view(entries, 0.0f, 6.0f);
+  CHECK(tf.clear_below == 1.0f);  // entries 0 and 1; the zero at 3 is inside, not claimed
+  CHECK(tf.clear_above == 5.0f);
+  CHECK(segment_clear(tf, 0.0f, 1.0f));
+  CHECK(segment_clear(tf, -5.0f, 0.5f));  // below the range the first entry holds
+  CHECK(segment_clear(tf, 5.0f, 9.0f));
+  CHECK_FALSE(segment_clear(tf, 0.5f, 1.5f));
+  CHECK_FALSE(segment_clear(tf, 4.9f, 5.0f));
+  CHECK_FALSE(segment_clear(tf, 3.0f, 3.0f));
+  CHECK_FALSE(segment_clear(tf, 0.5f, 5.5f));  // both ends clear, the values between are not
+  CHECK_FALSE(segment_clear(tf, NAN, 0.0f));
+  CHECK_FALSE(segment_clear(TfView{}, 0.0f, 0.0f));  // a hand-made view claims nothing
+
+  // What segment_clear lets the march skip adds nothing by either integrator, whatever the
+  // shading terms and the length.
+  RenderParams params;
+  params.tf = tf;
+  for (const int pre : {0, 1}) {
+    params.preintegration = pre;
+    for (const auto& [s0, s1] :
+         {std::pair{0.0f, 1.0f}, {-3.0f, 0.7f}, {5.0f, 5.0f}, {5.5f, 8.0f}}) {
+      REQUIRE(segment_clear(tf, s0, s1));
+      RayAccum acc;
+      acc.transmittance = 0.7f;
+      acc.color = {0.1f, 0.2f, 0.3f};
+      REQUIRE(integrate_segment(params, s0, s1, {0.9f, 0.4f}, {0.1f, 3.0f}, 2.0f, 50.0f, acc));
+      CHECK(acc.transmittance == 0.7f);
+      CHECK(acc.color.x == 0.1f);
+      CHECK(acc.color.y == 0.2f);
+      CHECK(acc.color.z == 0.3f);
+      CHECK(acc.depth_t < 0.0f);
+    }
+  }
+
+  // A table without extinction anywhere is clear everywhere.
+  const std::vector<Vec4f> dark{{1, 1, 1, 0}, {1, 1, 1, 0}};
+  const TfView none = make_tf_view(dark, -1.0f, 1.0f);
+  CHECK(segment_clear(none, -100.0f, 100.0f));
 }

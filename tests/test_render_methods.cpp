@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "kernels/multi_pass.h"
+#include "render/cpu_backend.h"
 #include "render_fixtures.h"
 
 using namespace hv;
@@ -300,5 +301,48 @@ TEST_CASE("multi-pass run pass by pass over the image (as the GPU launches it) e
     multi_pass_end(frame.params, int(i % cam.width), int(i / cam.width), rays[i], rgba, depth);
     REQUIRE(rgba == cpu.rgba[i]);
     REQUIRE((depth == cpu.depth[i] || (std::isinf(depth) && std::isinf(cpu.depth[i]))));
+  }
+}
+
+TEST_CASE("skipping the shading of clear AMR segments changes no pixel", "[render][methods]") {
+  // Zero extinction below 0.35 and above 0.75 of the fixture's values, shading on: the AMR
+  // march skips the gradients of segments there. Against the same frame with no clear range
+  // claimed (every sample shaded), every pixel and depth must be bit-identical.
+  const HostStep step = hybrid_fixture();
+  RenderSettings settings = settings_for(Method::multi_pass, 0.0f, 1.0f, 21, [](float s) {
+    const float w = s < 0.35f || s > 0.75f ? 0.0f : 3.0f * (s - 0.3f);
+    return Vec4f{s, 1.0f - s, 0.5f, w};
+  });
+  settings.lighting.enabled = true;
+  for (const Method method : {Method::multi_pass, Method::single_pass, Method::reference}) {
+    settings.method = method;
+    for (const bool pre : {true, false}) {
+      settings.preintegration = pre;
+      Renderer renderer;
+      renderer.set_step(step.view());
+      const PreparedFrame frame = renderer.prepare(hybrid_camera(40), settings);
+      REQUIRE(frame.params.tf.clear_below == 6.0f);   // entries 0..6: values up to 0.3
+      REQUIRE(frame.params.tf.clear_above == 16.0f);  // entries 16..20: values from 0.8
+      FrameImage skipped, shaded;
+      render_cpu(frame.params, method, skipped);
+      RenderParams every = frame.params;
+      every.tf.clear_below = TfView{}.clear_below;
+      every.tf.clear_above = TfView{}.clear_above;
+      render_cpu(every, method, shaded);
+      REQUIRE(skipped.rgba.size() == shaded.rgba.size());
+      size_t covered = 0, differ = 0;
+      for (size_t i = 0; i < skipped.rgba.size(); ++i) {
+        const Vec4f a = skipped.rgba[i], b = shaded.rgba[i];
+        if (a.x != b.x || a.y != b.y || a.z != b.z || a.w != b.w ||
+            !(skipped.depth[i] == shaded.depth[i] ||
+              (std::isinf(skipped.depth[i]) && std::isinf(shaded.depth[i]))))
+          ++differ;
+        if (a.w > 0.05f) ++covered;
+      }
+      INFO(method_name(method) << (pre ? " pre-integrated" : " point samples"));
+      CHECK(differ == 0);
+      CHECK(covered > skipped.rgba.size() / 10);  // the clear ranges are not all there is
+      CHECK(skipped.stats.steps == shaded.stats.steps);
+    }
   }
 }

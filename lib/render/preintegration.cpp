@@ -6,11 +6,23 @@
 
 namespace hv {
 
-TfView TfTable::view() const {
+TfView make_tf_view(const std::vector<Vec4f>& entries, float tf_min, float tf_max) {
   TfView v;
   v.entries = make_span(entries);
   v.tf_min = tf_min;
   v.scale = static_cast<float>(entries.size() - 1) / (tf_max - tf_min);
+  // Below entry k (k clear, and every entry before it) the lookup blends clear entries only,
+  // and at k exactly it takes entry k alone; outside the table the end entry holds.
+  size_t below = 0;
+  while (below < entries.size() && entries[below].w == 0.0f) ++below;
+  size_t above = entries.size();
+  while (above > 0 && entries[above - 1].w == 0.0f) --above;
+  if (below == entries.size()) {
+    v.clear_below = TfView{}.clear_above;  // no extinction anywhere: every value is clear
+  } else if (below > 0) {
+    v.clear_below = static_cast<float>(below - 1);
+  }
+  if (above < entries.size()) v.clear_above = static_cast<float>(above);
   return v;
 }
 

@@ -16,9 +16,11 @@ namespace hv {
 struct TfTable {
   std::vector<Vec4f> entries;
   float tf_min = 0.0f, tf_max = 1.0f;
-
-  TfView view() const;
 };
+
+// The kernels' view of a table's entries over [tf_min, tf_max], with the clear ranges at either
+// end (entries of zero extinction) that let the AMR march skip the shading of what cannot show.
+TfView make_tf_view(const std::vector<Vec4f>& entries, float tf_min, float tf_max);
 
 // Throws Error(usage) naming the setting when the transfer function cannot be used: fewer than
 // two entries, a non-finite entry, a negative extinction, tf_max <= tf_min, a table size below 2.

@@ -146,9 +146,7 @@ PreparedFrame Renderer::prepare(const CameraView& camera, const RenderSettings& 
   RenderParams& params = frame.params;
   params.step = step;
   params.camera = camera;
-  params.tf.entries = make_span(frame.tf_entries);
-  params.tf.tf_min = table.tf_min;
-  params.tf.scale = static_cast<float>(frame.tf_entries.size() - 1) / (table.tf_max - table.tf_min);
+  params.tf = make_tf_view(frame.tf_entries, table.tf_min, table.tf_max);
   params.preintegration = settings.preintegration ? 1 : 0;
   params.background = settings.background;
   const Lighting& light = settings.lighting;
