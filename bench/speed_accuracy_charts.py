@@ -26,6 +26,11 @@ MIN_PSNR_DB = 40.0  # the accuracy a default must reach (issue 9)
 # Every configuration passes 40 dB on the synthetic turbine, so the default is chosen with a
 # second bar as well: at most this share of pixels visibly different (one 8-bit level).
 MAX_VISIBLE_SHARE = 0.01
+# Mean times within this fraction of the fastest passing configuration's are a tie: on the
+# 2-core build machine the same configuration's mean moved by 5 to 10 % between runs (single
+# points by up to 2x), so such a difference cannot pick a default. Accuracy breaks the tie: the
+# highest worst-case PSNR over the result sets.
+TIME_TIE = 0.10
 POINT_TABLE = 1024  # the default table (DEFAULTS), through which point samples read the TF
 CASE_ORDER = ("tiny", "small", "large")
 ERROR_SWEEPS = ("default", "amr_sampling", "preintegration", "kd_leaf", "amr_storage")
@@ -375,31 +380,44 @@ def visible_bar(configs):
     return MAX_VISIBLE_SHARE if any(passes(c, MAX_VISIBLE_SHARE) for c in configs) else 1.0
 
 
+def mean_ms(row):
+    return sum(c["ms"] for c in row) / len(row)
+
+
+def fastest_within_tie(good):
+    """Of the passing rows (fastest first), those within TIME_TIE of the fastest; of them the
+    one whose worst PSNR over its sets is highest. None when nothing passes."""
+    if not good:
+        return None
+    tied = [row for row in good if mean_ms(row) <= (1.0 + TIME_TIE) * mean_ms(good[0])]
+    return max(tied, key=lambda row: (min(c["psnr_db"] for c in row), -mean_ms(row)))
+
+
 def both_rule(smooth_configs, sharp_configs):
     """The configurations measured on both transfer functions, each with its two results, and
-    the pick: the fastest (mean of its two times) at MIN_PSNR_DB on both and at most
-    MAX_VISIBLE_SHARE visible on each transfer function where any configuration gets there.
-    Returns (pairs, pick or None, (smooth bar, sharp bar))."""
+    the pick: the fastest (mean of its two times, within TIME_TIE the most accurate) at
+    MIN_PSNR_DB on both and at most MAX_VISIBLE_SHARE visible on each transfer function where
+    any configuration gets there. Returns (pairs, pick or None, (smooth bar, sharp bar))."""
     smooth = {config_key(c): c for c in smooth_configs}
     pairs = [(smooth[config_key(c)], c) for c in sharp_configs if config_key(c) in smooth]
-    pairs.sort(key=lambda p: (p[0]["ms"] + p[1]["ms"]) / 2)
+    pairs.sort(key=mean_ms)
     bars = (visible_bar(smooth_configs), visible_bar(sharp_configs))
     good = [p for p in pairs if passes(p[0], bars[0]) and passes(p[1], bars[1])]
-    return pairs, (good[0] if good else None), bars
+    return pairs, fastest_within_tie(good), bars
 
 
 def rule_over(sets):
     """The rule of both_rule over several result sets [(label, configs)] (each case's smooth and
     sharp results): the configurations measured in every set, and the fastest (mean of its
-    times) at MIN_PSNR_DB in every set and at most MAX_VISIBLE_SHARE visible in each set where
-    some configuration gets there. Returns (rows, pick or None, bars), rows fastest first."""
+    times; within TIME_TIE the most accurate) at MIN_PSNR_DB in every set and at most
+    MAX_VISIBLE_SHARE visible in each set where some configuration gets there. Returns (rows,
+    pick or None, bars), rows fastest first."""
     keyed = [{config_key(c): c for c in configs} for _label, configs in sets]
     common = set(keyed[0]).intersection(*keyed[1:])
-    rows = sorted(([k[key] for k in keyed] for key in common),
-                  key=lambda row: sum(c["ms"] for c in row) / len(row))
+    rows = sorted(([k[key] for k in keyed] for key in common), key=mean_ms)
     bars = [visible_bar(configs) for _label, configs in sets]
     good = [row for row in rows if all(passes(c, bar) for c, bar in zip(row, bars))]
-    return rows, (good[0] if good else None), bars
+    return rows, fastest_within_tie(good), bars
 
 
 def rule_over_section(sets, defaults, sources):
@@ -408,7 +426,9 @@ def rule_over_section(sets, defaults, sources):
              "The same rule over the smooth and sharp results of this case and of each smaller "
              "case whose two results files are in this directory: " + ", ".join(
                  f"{label} ({'at most ' + pct(bar) + ' visible' if bar < 1.0 else 'no visible bar'})"
-                 for (label, _c), bar in zip(sets, bars)) + ". A default must pass on all of them. "
+                 for (label, _c), bar in zip(sets, bars)) + ". A default must pass on all of them; mean times within "
+             f"{TIME_TIE:.0%} of the fastest passing one are a tie, won by the highest worst-case "
+             "PSNR. "
              + sources,
              "", "| configuration | mean ms | " + " | ".join(f"{label} dB, visible"
                                                          for label, _c in sets) + " | passes |",
@@ -417,7 +437,7 @@ def rule_over_section(sets, defaults, sources):
         ok = all(passes(c, bar) for c, bar in zip(row, bars))
         mark = "**pick**" if pick is row else ("yes" if ok else "")
         name = describe(row[0]) + (" (default)" if is_default(row[0], defaults) else "")
-        lines.append(f"| {name} | {sum(c['ms'] for c in row) / len(row):.1f} | " + " | ".join(
+        lines.append(f"| {name} | {mean_ms(row):.1f} | " + " | ".join(
             f"{c['psnr_db']:.1f}, {pct(c['visible_share'])}" for c in row) + f" | {mark} |")
     lines += ["", f"The pick: **{describe(pick[0])}**." if pick else "No configuration passes "
               "on every case.", ""]
@@ -550,7 +570,9 @@ def write_sharp(doc, docs, smooth_doc=None):
                   f"rule: the fastest configuration (mean of its two times) at {MIN_PSNR_DB:g} dB "
                   f"or better on both transfer functions, with at most {pct(MAX_VISIBLE_SHARE)} "
                   "of pixels visibly different on each transfer function where some "
-                  f"configuration gets there. Here: smooth {bar_text(bar[0])}, sharp "
+                  f"configuration gets there; times within {TIME_TIE:.0%} of the fastest such "
+                  "are a tie, won by the highest worst-case PSNR. Here: smooth "
+                  f"{bar_text(bar[0])}, sharp "
                   f"{bar_text(bar[1])}.", "",
                   "| configuration | smooth ms | smooth dB | smooth visible | sharp ms | sharp dB "
                   "| sharp visible | passes |", "|---|---|---|---|---|---|---|---|"]
