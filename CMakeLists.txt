@@ -88,8 +88,8 @@ endfunction()
 
 configure_file(cmake/version.h.in ${PROJECT_BINARY_DIR}/generated/hv_version.h @ONLY)
 
-add_subdirectory(lib)
 add_subdirectory(kernels)
+add_subdirectory(lib)
 add_subdirectory(apps)
 if(HV_BUILD_TESTS)
   find_package(Catch2 2 CONFIG REQUIRED)

@@ -10,7 +10,7 @@
 #include <cstring>
 #include <vector>
 
-#include "render/cuda_check.h"
+#include "core/cuda_check.h"
 
 namespace {
 

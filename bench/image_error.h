@@ -5,7 +5,7 @@
 #include <cmath>
 #include <vector>
 
-#include "io/srgb.h"
+#include "image/srgb.h"
 #include "render/renderer.h"
 
 namespace hv::bench {

@@ -12,7 +12,7 @@
 #include <CLI/CLI.hpp>
 
 #include "core/error.h"
-#include "io/vtk_series.h"
+#include "import/vtk_series.h"
 #include "synth/turbine_series.h"
 
 int main(int argc, char** argv) {

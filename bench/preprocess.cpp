@@ -15,8 +15,8 @@
 
 #include "core/error.h"
 #include "core/parallel.h"
-#include "io/chunk_format.h"
-#include "io/preprocess.h"
+#include "store/chunk_format.h"
+#include "import/vtk_source.h"
 
 namespace {
 

@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "core/parallel.h"
-#include "io/store_reader.h"
+#include "store/store_reader.h"
 #include "render/renderer.h"
 #include "tests/render_fixtures.h"
 

@@ -22,7 +22,7 @@
 
 #include "core/error.h"
 #include "core/parse.h"
-#include "io/store_reader.h"
+#include "store/store_reader.h"
 #include "stream/step_cache.h"
 #include "stream/store_loader.h"
 

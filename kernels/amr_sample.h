@@ -17,7 +17,7 @@ namespace hv {
 HV_HOST_DEVICE inline float amr_sample(const StepView& step, const AmrPatchView& patch,
                                        const Vec3f& p) {
 #if defined(__CUDA_ARCH__)
-  // The GPU's texture storages (kernels/cuda_amr_storage.cu): hardware trilinear filtering at
+  // The GPU's texture storages (render/cuda/cuda_amr_storage.cu): hardware trilinear filtering at
   // texel centres, the same clamp to the sample grid as below.
   if (step.amr_storage != kAmrLinear) {
     float f[3];

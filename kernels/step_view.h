@@ -1,6 +1,6 @@
 // StepView: one preprocessed time step as the ray code sees it (DESIGN.md decision 2).
 // Trivially copyable structs of spans and counts, identical on host and device; the owners
-// (core/host_step.h on the host, device buffers in the CUDA backend) live outside kernels/.
+// (store/host_step.h on the host, device buffers in the CUDA backend) live outside kernels/.
 #pragma once
 
 #include <cstddef>

@@ -1,41 +1,55 @@
-# One static library per directory; the dependency chain runs
-# core <- mesh <- amr <- kdtree <- io <- stream <- render <- apps.
+# One static library per directory, one stage of the data flow each (docs/layout.md):
+#   core <- kernels (headers) <- mesh <- amr <- kdtree <- store <- preprocess <- import
+#   store <- stream <- render (+ render/cuda) ;  core <- image <- render, inspect ;  synth
+# A library names only the third-party packages its own sources use: VTK only in import and
+# synth's writer, OpenImageIO only in image, the CUDA runtime only in stream and render/cuda.
 
 hv_library(hv_core core
-  PUBLIC hv_kernels spdlog::spdlog fmt::fmt TBB::tbb CLI11::CLI11 Threads::Threads)
+  PUBLIC spdlog::spdlog fmt::fmt TBB::tbb CLI11::CLI11 Threads::Threads)
 target_include_directories(hv_core PUBLIC ${PROJECT_BINARY_DIR}/generated)
 
-hv_library(hv_mesh mesh PUBLIC hv_core)
+hv_library(hv_mesh mesh PUBLIC hv_core hv_kernels)
 hv_library(hv_amr amr PUBLIC hv_mesh)
 hv_library(hv_kdtree kdtree PUBLIC hv_amr)
 
-hv_library(hv_io io
+hv_library(hv_store store
   PUBLIC hv_kdtree nlohmann_json::nlohmann_json
-  PRIVATE ${VTK_LIBRARIES} zstd::libzstd_shared ${HV_XXHASH_LIB} OpenImageIO::OpenImageIO)
-if(TARGET hv_io AND NOT "${HV_XXHASH_INCLUDE}" STREQUAL "/usr/include")
-  target_include_directories(hv_io PRIVATE ${HV_XXHASH_INCLUDE})
+  PRIVATE zstd::libzstd_shared ${HV_XXHASH_LIB})
+if(NOT "${HV_XXHASH_INCLUDE}" STREQUAL "/usr/include")
+  target_include_directories(hv_store PRIVATE ${HV_XXHASH_INCLUDE})
 endif()
 
-hv_library(hv_stream stream PUBLIC hv_io)
+hv_library(hv_preprocess preprocess PUBLIC hv_store)
+hv_library(hv_import import PUBLIC hv_preprocess PRIVATE ${VTK_LIBRARIES})
+hv_library(hv_image image PUBLIC hv_core hv_kernels PRIVATE OpenImageIO::OpenImageIO)
+hv_library(hv_inspect inspect PUBLIC hv_store hv_image)
+
+hv_library(hv_stream stream PUBLIC hv_store)
 if(HV_HAVE_CUDA AND TARGET hv_stream)
   # The host cache level page-locks its buffers with cudaHostAlloc when CUDA is built.
   target_compile_definitions(hv_stream PRIVATE HV_WITH_CUDA=1)
   target_link_libraries(hv_stream PRIVATE CUDA::cudart)
 endif()
 
-# hv-synth's synthetic datasets, written through VTK's XML writers.
-hv_library(hv_synth synth PUBLIC hv_io PRIVATE ${VTK_LIBRARIES})
+# hv-synth's synthetic datasets: the generator (no VTK, for GPU-side drivers) and its writer
+# through VTK's XML writers.
+hv_library(hv_synth synth PUBLIC hv_import PRIVATE ${VTK_LIBRARIES})
 
-set(_render_deps hv_stream tomlplusplus::tomlplusplus)
+# The CUDA backend: the launch code of lib/render/cuda (*.cu), over the kernels/ headers.
+if(HV_HAVE_CUDA)
+  file(GLOB _cu_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/render/cuda/*.cu)
+  add_library(hv_cuda STATIC ${_cu_srcs})
+  target_include_directories(hv_cuda PUBLIC ${PROJECT_SOURCE_DIR}/lib ${PROJECT_SOURCE_DIR})
+  target_link_libraries(hv_cuda PUBLIC hv_core hv_kernels CUDA::cudart_static PRIVATE hv_warnings)
+  target_compile_options(hv_cuda PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:--extended-lambda -lineinfo>)
+  set_target_properties(hv_cuda PROPERTIES CUDA_SEPARABLE_COMPILATION OFF)
+endif()
+
+set(_render_deps hv_stream hv_image tomlplusplus::tomlplusplus)
 if(HV_HAVE_CUDA)
   list(APPEND _render_deps hv_cuda)
 endif()
 hv_library(hv_render render PUBLIC ${_render_deps})
 if(HV_HAVE_CUDA)
-  get_target_property(_render_type hv_render TYPE)
-  if(_render_type STREQUAL "INTERFACE_LIBRARY")
-    target_compile_definitions(hv_render INTERFACE HV_WITH_CUDA=1)
-  else()
-    target_compile_definitions(hv_render PUBLIC HV_WITH_CUDA=1)
-  endif()
+  target_compile_definitions(hv_render PUBLIC HV_WITH_CUDA=1)
 endif()

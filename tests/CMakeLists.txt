@@ -5,7 +5,7 @@ file(GLOB _test_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_library(hv_catch_main OBJECT catch_main.cpp)
 target_link_libraries(hv_catch_main PUBLIC Catch2::Catch2)
 add_executable(hv_tests ${_test_srcs} $<TARGET_OBJECTS:hv_catch_main>)
-target_link_libraries(hv_tests PRIVATE hv_render hv_synth Catch2::Catch2 hv_warnings)
+target_link_libraries(hv_tests PRIVATE hv_render hv_synth hv_inspect Catch2::Catch2 hv_warnings)
 target_compile_definitions(hv_tests PRIVATE
   HV_TEST_BINARY_DIR="${PROJECT_BINARY_DIR}" HV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # TetGen is AGPL: linked into the tests only, never into the shipped tools.
@@ -28,7 +28,7 @@ if(HV_HAVE_CUDA)
   file(GLOB _cuda_test_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cuda/*.cpp
        ${CMAKE_CURRENT_SOURCE_DIR}/cuda/*.cu)
   add_executable(hv_cuda_tests ${_cuda_test_srcs} $<TARGET_OBJECTS:hv_catch_main>)
-  # fmt first: OpenImageIO's headers emit fmt symbols into lib/io's image_output object, which
+  # fmt first: OpenImageIO's headers emit fmt symbols into lib/image's image_output object, which
   # would otherwise be pulled in (with all of OpenImageIO) to satisfy fmt references.
   target_link_libraries(hv_cuda_tests PRIVATE hv_render Catch2::Catch2 hv_warnings)
   target_link_options(hv_cuda_tests PRIVATE -Wl,--no-as-needed $<TARGET_FILE:fmt::fmt> -Wl,--as-needed)
@@ -48,5 +48,5 @@ if(HV_TSAN)
   list(TRANSFORM _stream_core APPEND .cpp)
   add_executable(hv_stream_tests test_stream_cache.cpp test_stream_priority.cpp ${_stream_core}
                                  $<TARGET_OBJECTS:hv_catch_main>)
-  target_link_libraries(hv_stream_tests PRIVATE hv_core Catch2::Catch2 hv_warnings)
+  target_link_libraries(hv_stream_tests PRIVATE hv_core hv_kernels Catch2::Catch2 hv_warnings)
 endif()

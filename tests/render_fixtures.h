@@ -10,7 +10,7 @@
 #include <map>
 #include <vector>
 
-#include "core/host_step.h"
+#include "store/host_step.h"
 #include "core/math.h"
 #include "kdtree/kd_build.h"
 #include "kernels/camera.h"

@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "io/store_delta.h"
-#include "io/store_types.h"
+#include "store/store_delta.h"
+#include "store/store_types.h"
 
 namespace hv::test {
 
@@ -185,8 +185,8 @@ inline StepProduct fixture_step(int step) {
 
 }  // namespace hv::test
 
-#include "io/manifest.h"
-#include "io/store_writer.h"
+#include "store/manifest.h"
+#include "store/store_writer.h"
 
 namespace hv::test {
 

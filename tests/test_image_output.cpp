@@ -9,7 +9,8 @@
 #include <vector>
 
 #include "core/error.h"
-#include "io/image_output.h"
+#include "core/atomic_file.h"
+#include "image/image_output.h"
 #include "tool_run.h"
 
 namespace fs = std::filesystem;

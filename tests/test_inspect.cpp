@@ -8,11 +8,11 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
-#include "io/chunk_io.h"
-#include "io/image_output.h"
-#include "io/inspect_report.h"
-#include "io/inspect_slice.h"
-#include "io/store_reader.h"
+#include "store/chunk_io.h"
+#include "image/image_output.h"
+#include "inspect/inspect_report.h"
+#include "inspect/inspect_slice.h"
+#include "store/store_reader.h"
 #include "store_fixture.h"
 #include "tool_run.h"
 

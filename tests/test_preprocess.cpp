@@ -24,10 +24,11 @@
 
 #include <catch2/catch.hpp>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
-#include "io/preprocess.h"
-#include "io/store_reader.h"
-#include "io/vtk_series.h"
+#include "import/vtk_source.h"
+#include "store/store_reader.h"
+#include "import/vtk_series.h"
 #include "store_fixture.h"
 #include "tool_run.h"
 
@@ -290,7 +291,7 @@ TEST_CASE("an interrupted preprocess resumed gives the uninterrupted store", "[p
   CHECK(!fs::exists(dir.str("part.hvs/manifest.json")));
   CHECK(fs::exists(dir.str("part.hvs/step_000001.chunk")));
   for (const auto& e : fs::directory_iterator(dir.str("part.hvs"))) {
-    CHECK(e.path().extension() != ".tmp");
+    CHECK(!hv::parse_temporary_name(e.path().filename().string()));
   }
   CHECK_THROWS_AS(StoreReader::open(dir.str("part.hvs")), Error);
 

@@ -10,7 +10,7 @@
 #include <catch2/catch.hpp>
 
 #include "core/error.h"
-#include "io/preprocess.h"
+#include "preprocess/preprocess.h"
 #include "store_fixture.h"
 #include "synth/turbine_series.h"
 

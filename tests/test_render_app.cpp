@@ -13,7 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
-#include "io/image_output.h"
+#include "image/image_output.h"
 #include "render/frame_loop.h"
 #include "tool_run.h"
 
@@ -294,7 +294,7 @@ TEST_CASE("when no frame can be produced the run exits with the failure's code",
 
 // ---- hv-render end to end on a tiny store (tests/store_fixture.h) ----------------------------
 
-#include "io/store_reader.h"
+#include "store/store_reader.h"
 #include "store_fixture.h"
 
 namespace {

@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <string>
 
-#include "io/store_reader.h"
+#include "store/store_reader.h"
 #include "render_fixtures.h"
 
 using namespace hv;

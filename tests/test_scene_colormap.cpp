@@ -5,7 +5,7 @@
 #include <string>
 
 #include "core/error.h"
-#include "io/image_output.h"
+#include "image/image_output.h"
 #include "render/colormap.h"
 #include "render/transfer_function.h"
 

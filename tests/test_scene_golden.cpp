@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "io/image_output.h"
+#include "image/image_output.h"
 #include "render/frame_loop.h"
 #include "render/scene.h"
 #include "render_fixtures.h"

@@ -9,10 +9,11 @@
 
 #include <catch2/catch.hpp>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
-#include "io/chunk_io.h"
-#include "io/store_reader.h"
-#include "io/store_validate.h"
+#include "store/chunk_io.h"
+#include "store/store_reader.h"
+#include "store/store_validate.h"
 #include "store_fixture.h"
 
 using namespace hv;
@@ -367,10 +368,11 @@ TEST_CASE("an existing store is kept unless --force or --resume", "[store]") {
   CHECK(std::filesystem::exists(store + "/manifest.json"));
 
   // resume: the manifest and temporaries go, verified chunks stay.
-  { std::ofstream(store + "/step_000005.chunk.tmp") << "half"; }
+  const std::string half = hv::temporary_path_for(store + "/step_000005.chunk");
+  { std::ofstream(half) << "half"; }
   prepare_store_directory(store, StoreOpenMode::resume);
   CHECK(!std::filesystem::exists(store + "/manifest.json"));
-  CHECK(!std::filesystem::exists(store + "/step_000005.chunk.tmp"));
+  CHECK(!std::filesystem::exists(half));
   const StoreWriter writer(store, hv::test::kFixtureFingerprint, Codec::none);
   CHECK(writer.verified_step_chunk(1).has_value());
   CHECK(!writer.verified_step_chunk(2).has_value());  // never written

@@ -7,8 +7,8 @@
 #include <catch2/catch.hpp>
 
 #include "core/error.h"
-#include "io/chunk_format.h"
-#include "io/chunk_io.h"
+#include "store/chunk_format.h"
+#include "store/chunk_io.h"
 #include "store_fixture.h"
 
 using namespace hv;

@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "core/error.h"
-#include "core/host_step.h"
+#include "store/host_step.h"
 #include "stream/device_level.h"
 #include "stream/step_cache.h"
 

@@ -17,8 +17,8 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
-#include "io/image_output.h"
-#include "io/store_reader.h"
+#include "image/image_output.h"
+#include "store/store_reader.h"
 #include "store_fixture.h"
 #include "tool_run.h"
 

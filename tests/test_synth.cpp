@@ -11,7 +11,7 @@
 #include <catch2/catch.hpp>
 
 #include "core/error.h"
-#include "io/vtk_series.h"
+#include "import/vtk_series.h"
 #include "mesh/cell_types.h"
 #include "synth/amr_regrid.h"
 #include "synth/turbine_series.h"

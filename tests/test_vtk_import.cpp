@@ -29,7 +29,7 @@
 #include <catch2/catch.hpp>
 
 #include "core/error.h"
-#include "io/vtk_series.h"
+#include "import/vtk_series.h"
 #include "mesh/cell_geometry.h"
 #include "tool_run.h"
 

@@ -7,9 +7,9 @@
 
 #include "core/cli.h"
 #include "core/error.h"
-#include "io/inspect_report.h"
-#include "io/inspect_slice.h"
-#include "io/store_reader.h"
+#include "inspect/inspect_report.h"
+#include "inspect/inspect_slice.h"
+#include "store/store_reader.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"See into a store, verify it, and look at a slice", "hv-inspect"};

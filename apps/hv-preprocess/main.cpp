@@ -10,8 +10,8 @@
 #include "core/cli.h"
 #include "core/error.h"
 #include "core/parse.h"
-#include "io/preprocess.h"
-#include "io/vtk_series.h"
+#include "import/vtk_source.h"
+#include "import/vtk_series.h"
 
 namespace {
 

@@ -15,7 +15,7 @@
 #include "core/cli.h"
 #include "core/error.h"
 #include "core/parse.h"
-#include "io/store_reader.h"
+#include "store/store_reader.h"
 #include "render/cached_step_source.h"
 #include "render/frame_loop.h"
 #include "render/scene.h"

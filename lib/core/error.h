@@ -34,6 +34,14 @@ class Error : public std::runtime_error {
   ExitCode code_;
 };
 
+// A device allocation that failed for lack of memory (HV_CUDA_CHECK throws it for
+// cudaErrorMemoryAllocation): a GPU cache level catches it, shrinks and retries; elsewhere it
+// is a runtime failure like any other.
+class DeviceOutOfMemory : public Error {
+ public:
+  explicit DeviceOutOfMemory(const std::string& message) : Error(ExitCode::runtime, message) {}
+};
+
 template <typename... Args>
 [[noreturn]] void fail(ExitCode code, fmt::format_string<Args...> format, Args&&... args) {
   throw Error(code, fmt::format(format, std::forward<Args>(args)...));

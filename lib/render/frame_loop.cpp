@@ -9,9 +9,10 @@
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/progress.h"
-#include "io/image_output.h"
+#include "image/image_output.h"
 #include "stream/step_priority.h"
 
 namespace hv {
@@ -393,19 +394,7 @@ void write_frame_stats(const std::string& path, const Scene& scene, const FrameL
   }
   if (result.interrupted_by != 0) doc["interrupted_by_signal"] = result.interrupted_by;
 
-  const std::string temp = temporary_path_for(path);
-  {
-    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
-    if (!out) fail(ExitCode::runtime, "{}: cannot write the stats file", path);
-    out << doc.dump(2) << "\n";
-    if (!out) fail(ExitCode::runtime, "{}: writing the stats file failed", path);
-  }
-  std::error_code ec;
-  fs::rename(temp, path, ec);
-  if (ec) {
-    fs::remove(temp, ec);
-    fail(ExitCode::runtime, "{}: cannot rename the stats file into place", path);
-  }
+  write_file_atomically(path, doc.dump(2) + "\n");
 }
 
 }  // namespace hv

@@ -18,7 +18,7 @@
 #include <vector>
 
 #include "core/error.h"
-#include "core/host_step.h"
+#include "store/host_step.h"
 #include "render/renderer.h"
 #include "render/scene.h"
 #include "stream/interrupt.h"

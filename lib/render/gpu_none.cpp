@@ -1,4 +1,4 @@
-// find_gpu() for builds without the CUDA backend; the CUDA build's lives in kernels/gpu.cu.
+// find_gpu() for builds without the CUDA backend; the CUDA build's lives in render/cuda/gpu.cu.
 #ifndef HV_WITH_CUDA
 #include "render/gpu.h"
 

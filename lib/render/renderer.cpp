@@ -10,7 +10,7 @@
 #include "render/cpu_backend.h"
 #include "render/preintegration.h"
 #ifdef HV_WITH_CUDA
-#include "render/cuda_backend.h"
+#include "render/cuda/cuda_backend.h"
 #endif
 
 namespace hv {

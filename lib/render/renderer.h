@@ -94,7 +94,7 @@ struct PreparedFrame {
   PreparedFrame& operator=(const PreparedFrame&) = delete;
 };
 
-// The GPU backend's choices (lib/render/cuda_backend.h): AMR storage linear | texture | packed,
+// The GPU backend's choices (lib/render/cuda/cuda_backend.h): AMR storage linear | texture | packed,
 // multi-pass launch per-pass | one-kernel.
 struct GpuOptions {
   std::string amr_storage = "texture";

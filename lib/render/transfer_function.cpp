@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "core/error.h"
-#include "io/srgb.h"
+#include "image/srgb.h"
 
 namespace hv {
 

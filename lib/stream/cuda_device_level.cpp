@@ -2,6 +2,8 @@
 
 #ifdef HV_WITH_CUDA
 #include <cuda_runtime.h>
+
+#include "core/cuda_check.h"
 #endif
 
 #include <string>
@@ -13,36 +15,23 @@ namespace hv {
 #ifdef HV_WITH_CUDA
 namespace {
 
-// lib/render/cuda_check.h is above this library in the dependency chain; same message shape.
-void check_cuda(cudaError_t status, const char* what) {
-  if (status == cudaSuccess) return;
-  std::string message = fmt::format("CUDA call failed: {}: {} ({})", what, cudaGetErrorName(status),
-                                    cudaGetErrorString(status));
-  if (status == cudaErrorMemoryAllocation) {
-    cudaGetLastError();  // not sticky: clear it so that the retry starts clean
-    throw DeviceOutOfMemory(message + "; the GPU is out of memory");
-  }
-  throw Error(ExitCode::runtime, message);
-}
-
 class CudaUpload : public DeviceUpload {
  public:
   CudaUpload(const PackedStep& step, cudaStream_t stream) : stream_(stream), bytes_(step.bytes()) {
-    check_cuda(cudaEventCreateWithFlags(&done_, cudaEventDisableTiming), "cudaEventCreate");
+    HV_CUDA_CHECK(cudaEventCreateWithFlags(&done_, cudaEventDisableTiming));
     if (bytes_ > 0) {
-      check_cuda(cudaMallocAsync(&base_, bytes_, stream_), "cudaMallocAsync");
-      check_cuda(
-          cudaMemcpyAsync(base_, step.buffer.data(), bytes_, cudaMemcpyHostToDevice, stream_),
-          "cudaMemcpyAsync");
+      HV_CUDA_CHECK(cudaMallocAsync(&base_, bytes_, stream_));
+      HV_CUDA_CHECK(
+          cudaMemcpyAsync(base_, step.buffer.data(), bytes_, cudaMemcpyHostToDevice, stream_));
     }
-    check_cuda(cudaEventRecord(done_, stream_), "cudaEventRecord");
+    HV_CUDA_CHECK(cudaEventRecord(done_, stream_));
     view_ = step.view_at(static_cast<const std::byte*>(base_));
   }
   ~CudaUpload() override {
     if (base_ != nullptr) cudaFreeAsync(base_, stream_);
     if (done_ != nullptr) cudaEventDestroy(done_);
   }
-  void wait() override { check_cuda(cudaEventSynchronize(done_), "cudaEventSynchronize"); }
+  void wait() override { HV_CUDA_CHECK(cudaEventSynchronize(done_)); }
   StepView view() const override { return view_; }
   uint64_t bytes() const override { return bytes_; }
 
@@ -57,7 +46,7 @@ class CudaUpload : public DeviceUpload {
 class CudaDeviceLevel : public DeviceLevel {
  public:
   explicit CudaDeviceLevel(std::string name) : name_(std::move(name)) {
-    check_cuda(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking), "cudaStreamCreate");
+    HV_CUDA_CHECK(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
   }
   ~CudaDeviceLevel() override {
     cudaStreamSynchronize(stream_);
@@ -68,7 +57,7 @@ class CudaDeviceLevel : public DeviceLevel {
   }
   uint64_t free_bytes() const override {
     size_t free = 0, total = 0;
-    check_cuda(cudaMemGetInfo(&free, &total), "cudaMemGetInfo");
+    HV_CUDA_CHECK(cudaMemGetInfo(&free, &total));
     return free;
   }
   std::string name() const override { return name_; }

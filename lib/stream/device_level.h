@@ -24,12 +24,8 @@
 
 namespace hv {
 
-// What upload() or wait() throws when the device has no memory for the step: the cache then
-// shrinks its GPU level and retries (any other Error fails the step).
-class DeviceOutOfMemory : public Error {
- public:
-  explicit DeviceOutOfMemory(const std::string& message) : Error(ExitCode::runtime, message) {}
-};
+// upload() or wait() throw DeviceOutOfMemory (core/error.h) when the device has no memory for
+// the step: the cache then shrinks its GPU level and retries (any other Error fails the step).
 
 class DeviceUpload {
  public:

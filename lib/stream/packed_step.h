@@ -13,7 +13,7 @@
 #include <cstdint>
 #include <string>
 
-#include "core/host_step.h"
+#include "store/host_step.h"
 #include "kernels/step_view.h"
 #include "stream/pinned_memory.h"
 

@@ -2,7 +2,7 @@
 // decision 10), and the reader's timings passed on to the per-frame stats.
 #pragma once
 
-#include "io/store_reader.h"
+#include "store/store_reader.h"
 #include "stream/step_cache.h"
 
 namespace hv {

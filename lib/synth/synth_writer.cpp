@@ -21,8 +21,9 @@
 #include <vtkXMLUniformGridAMRWriter.h>
 #include <vtkXMLUnstructuredGridWriter.h>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
-#include "io/vtk_read.h"
+#include "import/vtk_read.h"
 
 namespace fs = std::filesystem;
 
@@ -165,15 +166,7 @@ void write_pvd(const std::string& path, const std::vector<PvdDataSet>& entries) 
         "    <DataSet timestep=\"{:.17g}\" group=\"\" part=\"{}\" file=\"{}\"{}/>\n", e.time,
         e.part, e.file, e.name.empty() ? std::string() : " name=\"" + e.name + "\"");
   text += "  </Collection>\n</VTKFile>\n";
-  const std::string temporary = path + ".tmp";
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    out << text;
-    if (!out) fail(ExitCode::runtime, "{}: cannot write the series index", temporary);
-  }
-  std::error_code ec;
-  fs::rename(temporary, path, ec);
-  if (ec) fail(ExitCode::runtime, "{}: cannot rename into place: {}", path, ec.message());
+  write_file_atomically(path, text);
 }
 
 }  // namespace hv

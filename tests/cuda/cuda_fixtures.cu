@@ -2,9 +2,9 @@
 #include "cuda_fixtures.h"
 
 #include "kernels/camera.h"
-#include "kernels/cuda_launch.cuh"
-#include "render/cuda_check.h"
-#include "render/device_step.h"
+#include "render/cuda/cuda_launch.cuh"
+#include "core/cuda_check.h"
+#include "render/cuda/device_step.h"
 
 namespace hv::test {
 

@@ -4,7 +4,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "core/host_step.h"
+#include "store/host_step.h"
 #include "core/math.h"
 #include "kernels/camera.h"
 

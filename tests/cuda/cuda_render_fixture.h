@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "amr/patch_samples.h"
-#include "core/host_step.h"
+#include "store/host_step.h"
 #include "kdtree/kd_build.h"
 #include "mesh/connectivity.h"
 #include "mesh/gradients.h"

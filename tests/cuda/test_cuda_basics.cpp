@@ -7,7 +7,7 @@
 
 #include "cuda_fixtures.h"
 #include "gpu_or_skip.h"
-#include "render/device_step.h"
+#include "render/cuda/device_step.h"
 #include "render/gpu.h"
 
 using namespace hv;

@@ -1,0 +1,46 @@
+// hv-inspect --slice: the field on an axis-aligned cut plane through both grids, sampled as
+// the renderer samples (near-body tets by barycentric interpolation where the plane meets
+// them, else the finest AMR patch there, trilinear), coloured with a fixed perceptual map,
+// with the patch outlines and a colour bar at the right. A quick look that needs no renderer.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "store/host_step.h"
+#include "core/math.h"
+
+namespace hv {
+
+struct SlicePlane {
+  int axis = 2;  // 0 x, 1 y, 2 z
+  float value = 0.0f;
+};
+// "x=0.5", "z=-1e-3": Error(usage) naming the text when malformed.
+SlicePlane parse_slice_plane(const std::string& text);
+
+struct SliceImage {
+  int width = 0;  // whole image, colour bar included
+  int height = 0;
+  int field_width = 0;         // the sampled area: columns [0, field_width)
+  int u_axis = 0, v_axis = 1;  // world axes along the image's x and (upwards) y
+  float u_lo = 0, u_hi = 0, v_lo = 0, v_hi = 0;
+  float value_min = 0, value_max = 0;
+  std::vector<float> values;  // field_width * height, row 0 at the top; NaN where no grid
+  std::vector<uint8_t> rgba;  // width * height * 4, sRGB, straight alpha
+  uint64_t near_body_pixels = 0, amr_pixels = 0;
+
+  // World position of the centre of pixel (x, y) of the sampled area.
+  Vec3f pixel_position(int x, int y, float plane_value, int plane_axis) const;
+};
+
+// `field_width`: pixels across the sampled area (the height follows the domain's aspect).
+SliceImage render_slice(const HostStep& step, const SlicePlane& plane, int field_width = 512);
+
+// The colour of the map at t in [0, 1] (sRGB bytes).
+void slice_color(float t, uint8_t rgb[3]);
+
+void write_slice_png(const std::string& path, const SliceImage& image);
+
+}  // namespace hv

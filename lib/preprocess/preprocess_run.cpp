@@ -1,0 +1,281 @@
+// preprocess_source: a series of steps, wherever they come from, into a store. Step 0 first
+// (the base), then the others in parallel with a bounded number in flight; chunks are renamed
+// into place as they finish and the manifest is written last. No VTK here: the VTK series
+// reader is one StepSource (preprocess_series in preprocess.cpp), a generator in memory another.
+#include <tbb/parallel_pipeline.h>
+#include <tbb/task_group.h>
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <mutex>
+
+#include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/parallel.h"
+#include "core/parse.h"
+#include "preprocess/preprocess.h"
+#include "store/chunk_io.h"
+#include "store/manifest.h"
+#include "store/store_sections.h"
+
+namespace hv {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// Runs a step's work in a task context of its own. When another step fails, the pipeline's
+// context is cancelled, and a parallel loop inside a step under way would then return early
+// without an error: the step would be written incomplete, its checksums right, and --resume
+// would keep it. In its own context the step finishes whole (and --resume keeps it rightly).
+template <typename Work>
+void run_whole(Work&& work) {
+  tbb::task_group_context own(tbb::task_group_context::isolated);
+  tbb::task_group group(own);
+  group.run_and_wait(std::forward<Work>(work));
+}
+
+}  // namespace
+
+PreprocessReport preprocess_source(const StepSource& source, const PreprocessOptions& options) {
+  const auto run_start = Clock::now();
+  const std::vector<int64_t>& source_steps = source.source_steps;
+  if (source_steps.empty()) fail(ExitCode::invalid_input, "{}: no time steps", source.name);
+  for (int64_t s : source_steps) {
+    HV_CHECK(s >= 0 && size_t(s) < source.times.size());
+  }
+  StepSettings settings = options.settings;
+  settings.variables = source.variables;
+  if (settings.kd_leaf_cells < 2) fail(ExitCode::usage, "--kd-leaf-cells must be at least 2");
+
+  nlohmann::json settings_json = source.settings;
+  settings_json.update({{"format_version", kStoreFormatVersion},
+                        {"source_steps", source_steps},
+                        {"kd_leaf_cells", settings.kd_leaf_cells},
+                        {"rigid_relative_tolerance", settings.rigid_relative_tolerance},
+                        {"gradients", settings.gradients},
+                        {"compress", options.codec == Codec::zstd ? "zstd" : "none"}});
+  const std::string settings_text = settings_json.dump();
+  const uint64_t fingerprint = xxhash64(settings_text.data(), settings_text.size());
+
+  const bool created = prepare_store_directory(options.output, options.mode);
+  const StoreWriter writer(options.output, fingerprint, options.codec);
+  PreprocessReport report;
+  report.steps = source_steps.size();
+  std::mutex report_mutex;
+  std::atomic<uint64_t> chunks_written{0};
+  auto note_chunk = [&] {
+    const uint64_t count = ++chunks_written;
+    if (options.after_chunk) options.after_chunk(count);
+  };
+  auto add_sections = [&](const std::vector<std::pair<uint32_t, uint64_t>>& sizes) {
+    std::lock_guard<std::mutex> lock(report_mutex);
+    for (const auto& [kind, bytes] : sizes) report.section_bytes[kind & 15u] += bytes;
+  };
+
+  const std::string& source_name = source.name;
+  const std::vector<double>& times_of = source.times;
+  const auto& read = source.read;
+  BaseReuse reuse;  // filled by step 0, read by the others
+  auto compute = [&](size_t index, const StepProduct* base, StageTimes& times) {
+    const int64_t source = source_steps[index];
+    const std::string where =
+        fmt::format("{} step {} (t={})", source_name, source, times_of[size_t(source)]);
+    auto start = Clock::now();
+    uint64_t flipped_cells = 0;
+    const HybridStep step = read(source, &flipped_cells);
+    times.import_s += seconds_since(start);
+    StepProduct product = preprocess_step(step, settings, base, where, &times, &reuse);
+    product.step = int64_t(index);
+    product.counters.flipped_cells = flipped_cells;
+    return product;
+  };
+  auto write = [&](const StepProduct& product, const StepProduct& base, StageTimes& times) {
+    const auto start = Clock::now();
+    const ChunkBuilder builder = encode_step_chunk(product, base, fingerprint, options.codec);
+    std::vector<std::pair<uint32_t, uint64_t>> sizes;
+    for (const auto& s : builder.sections()) sizes.emplace_back(s.entry.kind, s.entry.size);
+    const std::string name = step_chunk_name(size_t(product.step));
+    const ChunkWriteResult result = builder.write((fs::path(options.output) / name).string());
+    times.write_s += seconds_since(start);
+    add_sections(sizes);
+    return ManifestChunk{name, result.file_size, result.file_checksum};
+  };
+  auto log_step = [&](const StepProduct& p, const StageTimes& t, const ManifestChunk& chunk) {
+    uint64_t tets = 0;
+    std::string modes;
+    for (const StepBlock& b : p.blocks) {
+      tets += b.tets.size();
+      modes += fmt::format("{}{}={}", modes.empty() ? "" : " ", b.name,
+                           p.step == 0 ? "base" : position_mode_name(b.position_mode));
+    }
+    spdlog::debug(
+        "step {}: import {:.3f}s, cell-to-point {:.3f}s ({} arrays), tetrahedralize {:.3f}s ({} "
+        "tets, {} Steiner points), connectivity {:.3f}s, rigid {:.3f}s, gradients {:.3f}s ({} "
+        "widened, {} fallbacks), AMR {:.3f}s, KD {:.3f}s ({} + {} nodes), write {:.3f}s",
+        p.source_index, t.import_s, t.cell_to_point_s, p.counters.cell_to_point_arrays,
+        t.tetrahedralize_s, tets, p.counters.steiner_points, t.connectivity_s, t.rigid_s,
+        t.gradients_s, p.counters.gradient_widened, p.counters.gradient_fallbacks, t.amr_s, t.kd_s,
+        p.kd_stage1.nodes.size(), p.kd_stage2.nodes.size(), t.write_s);
+    spdlog::info(
+        "step {} (t={}): {} tets, {} flipped cells, {} cell-to-point arrays, {} gradient "
+        "fallbacks, blocks {}, {} in {:.2f}s",
+        p.source_index, p.time, tets, p.counters.flipped_cells, p.counters.cell_to_point_arrays,
+        p.counters.gradient_fallbacks, modes, format_bytes(chunk.bytes), t.total());
+  };
+
+  Manifest manifest;
+  manifest.source = source.name;
+  manifest.created_by = options.created_by;
+  manifest.fingerprint = fingerprint;
+  manifest.settings = settings_json;
+  for (const PreprocessVariable& v : settings.variables) {
+    const Association a = v.in_blocks ? v.near_body : v.amr;
+    manifest.variables.push_back({v.name, association_name(a)});
+  }
+  manifest.steps.resize(source_steps.size());
+
+  Progress progress("preprocess", source_steps.size(), options.progress);
+  try {
+    // Step 0 first: it is the base every other step is a delta against. It is always
+    // recomputed (also on --resume), which is deterministic and gives the same bytes.
+    StageTimes times0;
+    const StepProduct base = compute(0, nullptr, times0);
+    {
+      const auto start = Clock::now();
+      manifest.base = writer.write_base(base);
+      times0.write_s += seconds_since(start);
+    }
+    const ManifestChunk chunk0 = write(base, base, times0);
+    manifest.steps[0] = {0, source_steps[0], source.times[size_t(source_steps[0])], chunk0};
+    log_step(base, times0, chunk0);
+    report.times.add(times0);
+    report.steps_written = 1;
+    report.counters = base.counters;
+    note_chunk();
+    progress.advance();
+
+    for (const StepBlock& b : base.blocks) {
+      uint64_t cells = 0;
+      for (uint64_t c : b.cell_type_counts) cells += c;
+      manifest.blocks.push_back({b.name, b.source_point_count, cells, b.tets.size()});
+    }
+    manifest.domain = base.domain;
+    manifest.amr_patches = base.variables.empty() ? 0 : base.variables[0].patches.size();
+    int32_t levels = 0;
+    if (!base.variables.empty()) {
+      for (const AmrPatchView& p : base.variables[0].patches)
+        levels = std::max(levels, p.level + 1);
+    }
+    manifest.amr_levels = levels;
+
+    int tokens =
+        options.steps_in_flight > 0 ? options.steps_in_flight : std::clamp(thread_count(), 1, 3);
+    size_t next = 1;
+    struct Done {
+      size_t index = 0;
+      bool kept = false;
+      ManifestChunk chunk;
+      StageTimes times;
+      StepCounters counters;
+    };
+    tbb::parallel_pipeline(
+        static_cast<size_t>(tokens),
+        tbb::make_filter<void, size_t>(tbb::filter_mode::serial_in_order,
+                                       [&](tbb::flow_control& fc) -> size_t {
+                                         if (next >= source_steps.size()) {
+                                           fc.stop();
+                                           return 0;
+                                         }
+                                         return next++;
+                                       }) &
+            tbb::make_filter<size_t, Done>(tbb::filter_mode::parallel,
+                                           [&](size_t index) {
+                                             Done done;
+                                             done.index = index;
+                                             if (options.mode == StoreOpenMode::resume) {
+                                               if (auto kept = writer.verified_step_chunk(index)) {
+                                                 done.kept = true;
+                                                 done.chunk = *kept;
+                                                 return done;
+                                               }
+                                             }
+                                             run_whole([&] {
+                                               const StepProduct product =
+                                                   compute(index, &base, done.times);
+                                               done.chunk = write(product, base, done.times);
+                                               done.counters = product.counters;
+                                               log_step(product, done.times, done.chunk);
+                                             });
+                                             return done;
+                                           }) &
+            tbb::make_filter<Done, void>(tbb::filter_mode::serial_in_order, [&](Done done) {
+              const int64_t from = source_steps[done.index];
+              manifest.steps[done.index] = {int64_t(done.index), from, source.times[size_t(from)],
+                                            done.chunk};
+              if (done.kept) {
+                ++report.steps_kept;
+                spdlog::info("step {}: kept the verified chunk {}", from, done.chunk.file);
+              } else {
+                ++report.steps_written;
+                report.times.add(done.times);
+                StepCounters& c = report.counters;
+                c.flipped_cells += done.counters.flipped_cells;
+                c.steiner_points += done.counters.steiner_points;
+                c.gradient_widened += done.counters.gradient_widened;
+                c.gradient_fallbacks += done.counters.gradient_fallbacks;
+                c.cell_to_point_arrays += done.counters.cell_to_point_arrays;
+                note_chunk();
+              }
+              progress.advance();
+            }));
+    writer.finish(manifest);
+  } catch (...) {
+    progress.finish();
+    std::error_code ec;
+    bool any_chunk = false;
+    for (const auto& entry : fs::directory_iterator(options.output, ec)) {
+      const std::string name = entry.path().filename().string();
+      if (const auto temporary = parse_temporary_name(name)) {
+        if (temporary->pid == ::getpid()) fs::remove(entry.path(), ec);  // ours alone
+      } else if (name != kBaseChunkName) {
+        any_chunk = true;
+      }
+    }
+    if (created && !any_chunk) {
+      fs::remove(fs::path(options.output) / kBaseChunkName, ec);
+      fs::remove(options.output, ec);
+    } else if (any_chunk) {
+      spdlog::warn("{}: unfinished store (no manifest); finished chunks are kept for --resume",
+                   options.output);
+    }
+    throw;
+  }
+  progress.finish();
+  report.base_bytes = manifest.base.bytes;
+  report.store_bytes = manifest.total_bytes();
+  report.wall_s = seconds_since(run_start);
+  spdlog::info(
+      "{}: {} steps ({} computed, {} kept), {} in {:.2f}s; {} flipped cells, {} "
+      "Steiner points, {} cell-to-point arrays, {} gradient fallbacks ({} widened)",
+      options.output, report.steps, report.steps_written, report.steps_kept,
+      format_bytes(report.store_bytes), report.wall_s, report.counters.flipped_cells,
+      report.counters.steiner_points, report.counters.cell_to_point_arrays,
+      report.counters.gradient_fallbacks, report.counters.gradient_widened);
+  return report;
+}
+
+}  // namespace hv
