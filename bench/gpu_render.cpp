@@ -49,7 +49,7 @@ int main(int argc, char** argv) {
   }
   try {
     const auto t0 = std::chrono::steady_clock::now();
-    const HostStep host = test::render_fixture_step(scale);
+    const StepArrays host = test::render_fixture_step(scale);
     const double build_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     nlohmann::json out;

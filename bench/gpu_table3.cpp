@@ -40,10 +40,10 @@
 #include "core/parallel.h"
 #include "image_error.h"
 #include "preprocess/preprocess.h"
-#include "store/store_reader.h"
 #include "render/gpu.h"
 #include "render/renderer.h"
 #include "render/scene.h"
+#include "store/store_reader.h"
 #include "stream/cuda_device_level.h"
 #include "stream/step_cache.h"
 #include "stream/store_loader.h"
@@ -153,7 +153,7 @@ nlohmann::json stream_run(const StoreReader& reader, const StepNeeds& needs,
   uint64_t step_bytes = 0;
   for (int64_t step = 0; step < 3; ++step) {
     LoadTimes probe;
-    step_bytes = std::max(step_bytes, packed_size(loader(step, probe)));
+    step_bytes = std::max(step_bytes, loader(step, probe, false).bytes());
   }
   std::unique_ptr<DeviceLevel> level = gpu ? make_cuda_device_level() : nullptr;
   StepCache cache(loader, StepPriority::for_schedule(schedule, int64_t(reader.step_count())),
@@ -307,18 +307,22 @@ int main(int argc, char** argv) {
       return 0;
     }
 
+    std::string why;
+    const auto gpu = find_gpu(&why);
+    out["gpu"] = gpu ? gpu->name : "none (" + why + ")";
+
     // 2. SSD -> host: step 1 with what each method needs, page cache dropped.
     const StoreReader reader = StoreReader::open(store);
     const Scene scene = load_scene(scene_path);
     const std::string field = scene.field.empty() ? "vorticity_magnitude" : scene.field;
     const bool shading = scene.lighting.enabled;
     nlohmann::json load;
-    HostStep step_spm, step_mpm;
+    HostStep step_spm, step_mpm;  // page-locked with a GPU, as the cache's L2 holds them
     for (const bool spm : {true, false}) {
       out["page_cache_dropped"] = drop_page_cache(store);
       ReadStats stats;
       const auto start = Clock::now();
-      HostStep host = reader.read_step(1, StepNeeds{field, shading, spm}, &stats);
+      HostStep host = reader.read_step(1, StepNeeds{field, shading, spm}, &stats, gpu.has_value());
       const double wall = ms_since(start);
       nlohmann::json row{{"bytes", stats.bytes_read},
                          {"read_ms", stats.read_s * 1e3},
@@ -350,9 +354,6 @@ int main(int argc, char** argv) {
     };
 
     // The CPU images at the check size: each method and the reference (ground truth).
-    std::string why;
-    const auto gpu = find_gpu(&why);
-    out["gpu"] = gpu ? gpu->name : "none (" + why + ")";
     std::vector<FrameImage> cpu_images(3);
     FrameImage reference;
     const Method methods[] = {Method::single_pass, Method::multi_pass, Method::reference};

@@ -13,8 +13,8 @@
 #include <vector>
 
 #include "core/parallel.h"
-#include "store/store_reader.h"
 #include "render/renderer.h"
+#include "store/store_reader.h"
 #include "tests/render_fixtures.h"
 
 using namespace hv;
@@ -36,12 +36,12 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   set_thread_count(threads);
 
-  HostStep step;
+  StepArrays step;
   CameraView (*camera_for)(int) = test::hybrid_camera;
   const auto t_load = std::chrono::steady_clock::now();
   if (!store.empty()) {
     const StoreReader reader = StoreReader::open(store);
-    step = reader.read_step(step_index, StepNeeds{field, true, true});
+    step = unpack(reader.read_step(step_index, StepNeeds{field, true, true}));
   } else {
     step = test::hybrid_fixture(refine);
   }

@@ -1,6 +1,6 @@
 // bench_stream: does the step cache hide loading behind rendering? An animation over a series
 // larger than the host cache, timed three ways for the same frames:
-//   load-only    every frame's step read (and packed) one after another, nothing rendered;
+//   load-only    every frame's step read one after another, nothing rendered;
 //   render-only  every frame rendered on a step already in memory;
 //   pipelined    the StepCache with the frame schedule: the cache thread reads ahead while the
 //                frame renders.
@@ -84,26 +84,24 @@ int main(int argc, char** argv) {
       if (field.empty()) field = reader.manifest().variables.at(0).name;
       loader = make_store_loader(reader, StepNeeds{field, false, true});
       LoadTimes times;
-      step_bytes = packed_size(loader(0, times));
+      step_bytes = loader(0, times, false).bytes();
     } else {
       const uint64_t values = static_cast<uint64_t>(step_mib * 1024 * 1024 / sizeof(float));
       const auto latency = std::chrono::duration<double, std::milli>(read_ms);
-      loader = [values, latency](int64_t step, LoadTimes& times) {
+      StepCounts counts{};
+      counts[step_array::vertex_values] = values;
+      loader = [counts, values, latency](int64_t step, LoadTimes& times, bool page_locked) {
         const auto start = Clock::now();
-        HostStep host;
+        HostStep host = HostStep::allocate(counts, page_locked);  // filled in place
         host.step_index = step;
-        host.vertex_values.resize(values);
-        std::iota(host.vertex_values.begin(), host.vertex_values.end(), static_cast<float>(step));
+        Span<float> filled = host.arrays().vertex_values;
+        std::iota(filled.begin(), filled.end(), static_cast<float>(step));
         std::this_thread::sleep_until(start + latency);
         times.read_s = seconds_since(start);
         times.bytes_read = values * sizeof(float);
         return host;
       };
-      step_bytes = packed_size([&] {
-        HostStep probe;
-        probe.vertex_values.resize(values);
-        return probe;
-      }());
+      step_bytes = StepLayout::plan(counts).bytes;
     }
     const uint64_t capacity = host_cache.empty() ? 4 * step_bytes : parse_byte_size(host_cache);
     std::vector<int64_t> schedule(static_cast<size_t>(frames));
@@ -113,20 +111,20 @@ int main(int argc, char** argv) {
                format_bytes(step_bytes), format_bytes(step_bytes * static_cast<uint64_t>(steps)),
                format_bytes(capacity), frames);
 
-    // load-only: the same frames' steps read and packed in order (a step held over several
-    // frames is read once, as the cache would).
+    // load-only: the same frames' steps read in order (a step held over several frames is read
+    // once, as the cache would).
     auto start = Clock::now();
     for (int64_t f = 0; f < frames; ++f) {
       if (f > 0 && schedule[f] == schedule[f - 1]) continue;
       LoadTimes times;
-      const PackedStep packed = pack_step(loader(schedule[static_cast<size_t>(f)], times), false);
-      if (packed.bytes() == 0) fail(ExitCode::runtime, "empty step");
+      const HostStep loaded = loader(schedule[static_cast<size_t>(f)], times, false);
+      if (loaded.bytes() == 0) fail(ExitCode::runtime, "empty step");
     }
     const double load_per_frame = seconds_since(start) / static_cast<double>(frames);
 
     // render-only: every frame on one resident step.
     LoadTimes times;
-    const PackedStep resident = pack_step(loader(0, times), false);
+    const HostStep resident = loader(0, times, false);
     start = Clock::now();
     double checksum = 0.0;
     for (int64_t f = 0; f < frames; ++f)

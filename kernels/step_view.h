@@ -83,30 +83,73 @@ enum AmrStorage : int32_t {
   kAmrPackedAtlas = 2,
 };
 
-struct StepView {
-  // Near-body grid: all blocks' tetrahedra in one list, vertices in world coordinates.
-  Span<const Vec3f> vertices;
-  Span<const Tet> tets;
-  Span<const TetNeighbors> neighbors;
-  Span<const int32_t> tet_block;  // block id per tetrahedron
-  Span<const float> vertex_values;
-  Span<const Vec3f> vertex_gradients;  // empty when shading is off
-  Span<const BoundaryTriangle> boundary;
-  // Off-body grid.
-  Span<const AmrPatchView> patches;
-  Span<const float> amr_values;
-  Span<const KdNode> kd_nodes;
-  // Whole step.
+// The arrays of a step, in layout order, as X(name, element type). This list is the only one:
+// StepView's spans, StepArrays' vectors (a step built in code), the packed layout of a HostStep
+// (lib/store/host_step.h: one buffer valid in host memory and, copied whole, on the device) and
+// every copy between them are generated from it. A new array of a step is one line here (plus
+// the code that fills and reads it; docs/layout.md shows an example).
+//   vertices          near-body grid: all blocks' vertices, world coordinates
+//   tets              all blocks' tetrahedra in one list (global vertex ids)
+//   neighbors         the tetrahedron across each face (global ids, -1 on a block boundary)
+//   tet_block         block id per tetrahedron
+//   vertex_values     the rendered field at each vertex
+//   vertex_gradients  its gradient at each vertex; empty when shading is off
+//   boundary          boundary triangles of every block (multi-pass peels them)
+//   patches           off-body grid: the AMR patches
+//   amr_values        their samples (AmrPatchView::offset indexes them)
+//   kd_nodes          the hybrid KD-tree (stage 1, and stage 2 when the scene needs it)
+#define HV_STEP_ARRAYS(X)       \
+  X(vertices, Vec3f)            \
+  X(tets, Tet)                  \
+  X(neighbors, TetNeighbors)    \
+  X(tet_block, int32_t)         \
+  X(vertex_values, float)       \
+  X(vertex_gradients, Vec3f)    \
+  X(boundary, BoundaryTriangle) \
+  X(patches, AmrPatchView)      \
+  X(amr_values, float)          \
+  X(kd_nodes, KdNode)
+
+// Each array's index in the list (step_array::tets == 1), for tables indexed by array.
+namespace step_array {
+#define HV_STEP_ARRAY_INDEX(name, type) name,
+enum Index : int { HV_STEP_ARRAYS(HV_STEP_ARRAY_INDEX) kCount };
+#undef HV_STEP_ARRAY_INDEX
+}  // namespace step_array
+inline constexpr int kStepArrayCount = step_array::kCount;
+
+// What a step holds besides its arrays.
+struct StepScalars {
   Box3f domain;
   float value_min = 0.0f;  // range of the rendered field over the step (finite values)
   float value_max = 0.0f;
   int32_t block_count = 0;
+};
+
+struct StepView : StepScalars {
+#define HV_STEP_VIEW_SPAN(name, type) Span<const type> name;
+  HV_STEP_ARRAYS(HV_STEP_VIEW_SPAN)
+#undef HV_STEP_VIEW_SPAN
   int32_t amr_storage = kAmrLinear;  // device copies only; see AmrStorage
   uint64_t amr_atlas = 0;            // kAmrPackedAtlas: the atlas texture object
 
-  HV_HOST_DEVICE bool has_near_body() const { return !tets.empty(); }
-  HV_HOST_DEVICE bool has_amr() const { return !patches.empty(); }
+  HV_HOST_DEVICE bool has_near_body() const {
+    return !tets.empty();
+  }
+  HV_HOST_DEVICE bool has_amr() const {
+    return !patches.empty();
+  }
 };
 static_assert(std::is_trivially_copyable_v<StepView>);
+
+// Calls visit(index, array) for every array of `step` in layout order, where `step` is anything
+// with a member per array of HV_STEP_ARRAYS (StepView, StepArrays, MutableStepView).
+template <typename Step, typename Visit>
+constexpr void for_each_step_array(Step& step, Visit&& visit) {
+  int index = 0;
+#define HV_STEP_VISIT(name, type) visit(index++, step.name);
+  HV_STEP_ARRAYS(HV_STEP_VISIT)
+#undef HV_STEP_VISIT
+}
 
 }  // namespace hv

@@ -2,7 +2,8 @@
 #   core <- kernels (headers) <- mesh <- amr <- kdtree <- store <- preprocess <- import
 #   store <- stream <- render (+ render/cuda) ;  core <- image <- render, inspect ;  synth
 # A library names only the third-party packages its own sources use: VTK only in import and
-# synth's writer, OpenImageIO only in image, the CUDA runtime only in stream and render/cuda.
+# synth's writer, OpenImageIO only in image, the CUDA runtime only in store (page-locked
+# buffers), stream and render/cuda.
 
 hv_library(hv_core core
   PUBLIC spdlog::spdlog fmt::fmt TBB::tbb CLI11::CLI11 Threads::Threads)
@@ -15,6 +16,11 @@ hv_library(hv_kdtree kdtree PUBLIC hv_amr)
 hv_library(hv_store store
   PUBLIC hv_kdtree nlohmann_json::nlohmann_json
   PRIVATE zstd::libzstd_shared ${HV_XXHASH_LIB})
+if(HV_HAVE_CUDA)
+  # A step's host buffer is page-locked with cudaHostAlloc when CUDA is built.
+  target_compile_definitions(hv_store PRIVATE HV_WITH_CUDA=1)
+  target_link_libraries(hv_store PRIVATE CUDA::cudart)
+endif()
 if(NOT "${HV_XXHASH_INCLUDE}" STREQUAL "/usr/include")
   target_include_directories(hv_store PRIVATE ${HV_XXHASH_INCLUDE})
 endif()
@@ -26,7 +32,7 @@ hv_library(hv_inspect inspect PUBLIC hv_store hv_image)
 
 hv_library(hv_stream stream PUBLIC hv_store)
 if(HV_HAVE_CUDA AND TARGET hv_stream)
-  # The host cache level page-locks its buffers with cudaHostAlloc when CUDA is built.
+  # The GPU cache level and DeviceStep (stream/device_step.h) over the CUDA runtime.
   target_compile_definitions(hv_stream PRIVATE HV_WITH_CUDA=1)
   target_link_libraries(hv_stream PRIVATE CUDA::cudart)
 endif()
@@ -40,7 +46,7 @@ if(HV_HAVE_CUDA)
   file(GLOB _cu_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/render/cuda/*.cu)
   add_library(hv_cuda STATIC ${_cu_srcs})
   target_include_directories(hv_cuda PUBLIC ${PROJECT_SOURCE_DIR}/lib ${PROJECT_SOURCE_DIR})
-  target_link_libraries(hv_cuda PUBLIC hv_core hv_kernels CUDA::cudart_static PRIVATE hv_warnings)
+  target_link_libraries(hv_cuda PUBLIC hv_stream hv_kernels CUDA::cudart_static PRIVATE hv_warnings)
   target_compile_options(hv_cuda PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:--extended-lambda -lineinfo>)
   set_target_properties(hv_cuda PROPERTIES CUDA_SEPARABLE_COMPILATION OFF)
 endif()

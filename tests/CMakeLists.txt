@@ -43,8 +43,9 @@ target_link_libraries(hv_tests PRIVATE ${VTK_LIBRARIES})
 # ThreadSanitizer run of the step cache (scripts/test builds it into build-tsan): the cache's
 # core sources and its tests alone, so that the sanitized build stays small and fast.
 if(HV_TSAN)
-  set(_stream_core step_cache step_priority packed_step pinned_memory)
-  list(TRANSFORM _stream_core PREPEND ${PROJECT_SOURCE_DIR}/lib/stream/)
+  set(_stream_core stream/step_cache stream/step_priority stream/memory_budget store/host_step
+                   store/pinned_buffer)
+  list(TRANSFORM _stream_core PREPEND ${PROJECT_SOURCE_DIR}/lib/)
   list(TRANSFORM _stream_core APPEND .cpp)
   add_executable(hv_stream_tests test_stream_cache.cpp test_stream_priority.cpp ${_stream_core}
                                  $<TARGET_OBJECTS:hv_catch_main>)

@@ -85,7 +85,7 @@ struct MeshBuilder {
 };
 
 // Connectivity per block (face i opposite vertex i) and boundary triangles, outward CCW.
-inline void connect(HostStep& step) {
+inline void connect(StepArrays& step) {
   std::map<std::array<int32_t, 4>, std::pair<int32_t, int32_t>> faces;  // (block, sorted ids)
   step.neighbors.assign(step.tets.size(), TetNeighbors{{-1, -1, -1, -1}});
   for (size_t t = 0; t < step.tets.size(); ++t) {
@@ -114,9 +114,9 @@ inline void connect(HostStep& step) {
   }
 }
 
-inline HostStep make_step(const MeshBuilder& mesh, const Field& field,
+inline StepArrays make_step(const MeshBuilder& mesh, const Field& field,
                           const FieldGradient& gradient = {}) {
-  HostStep step;
+  StepArrays step;
   step.vertices = mesh.vertices;
   step.tets = mesh.tets;
   step.tet_block = mesh.blocks;
@@ -135,7 +135,7 @@ inline HostStep make_step(const MeshBuilder& mesh, const Field& field,
 
 // A patch of level `level` whose cells cover `bounds` with n[axis] cells of size h, samples at
 // the cell corners plus one ghost layer, values from the field.
-inline void add_patch(HostStep& step, const Box3f& bounds, int level, float h, const Field& field) {
+inline void add_patch(StepArrays& step, const Box3f& bounds, int level, float h, const Field& field) {
   AmrPatchView patch;
   patch.bounds = bounds;
   patch.level = level;
@@ -155,7 +155,7 @@ inline void add_patch(HostStep& step, const Box3f& bounds, int level, float h, c
 
 // The hybrid KD-tree of lib/kdtree (stage 1 by Algorithm 1 over an AmrHierarchy mirroring
 // the step's patches, which must lie on one lattice with ratio 2; stage 2 over the tetrahedra).
-inline void build_kd(HostStep& step, int leaf_cells = 8) {
+inline void build_kd(StepArrays& step, int leaf_cells = 8) {
   AmrHierarchy amr;
   int32_t levels = 0;
   const AmrPatchView* root = nullptr;
@@ -233,11 +233,11 @@ inline Vec3f hybrid_gradient(const Vec3f& p) {
           -0.35f * 0.7f * std::sin(1.1f * p.x) * std::sin(0.7f * p.y), 0.05f};
 }
 // `refine` multiplies every resolution (1: 216 + 48 cubes, AMR 14^3 and 16^3 cells).
-inline HostStep hybrid_fixture(int refine = 1) {
+inline StepArrays hybrid_fixture(int refine = 1) {
   MeshBuilder mesh;
   mesh.add_grid({0, 0, 0}, {3, 3, 3}, 3 * refine, 3 * refine, 3 * refine, 0);
   mesh.add_grid({1.5f, 0.5f, 0.5f}, {3.5f, 2.5f, 2.5f}, 2 * refine, 2 * refine, 2 * refine, 1);
-  HostStep step = make_step(mesh, hybrid_field, hybrid_gradient);
+  StepArrays step = make_step(mesh, hybrid_field, hybrid_gradient);
   const float h = 1.0f / float(refine);
   add_patch(step, Box3f{{-2, -2, -2}, {5, 5, 5}}, 0, 0.5f * h, hybrid_field);
   add_patch(step, Box3f{{-0.5f, -0.5f, -0.5f}, {3.5f, 3.5f, 3.5f}}, 1, 0.25f * h, hybrid_field);

@@ -8,10 +8,10 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
-#include "store/chunk_io.h"
 #include "image/image_output.h"
 #include "inspect/inspect_report.h"
 #include "inspect/inspect_slice.h"
+#include "store/chunk_io.h"
 #include "store/store_reader.h"
 #include "store_fixture.h"
 #include "tool_run.h"
@@ -100,7 +100,7 @@ TEST_CASE("hv-inspect summary and --json agree with the store", "[inspect]") {
   for (const auto& bin : h["tets_per_stage2_leaf"]) {
     tets += bin["value"].get<uint64_t>() * bin["count"].get<uint64_t>();
   }
-  CHECK(tets <= reader.read_step(2, {"pressure"}).tets.size());
+  CHECK(tets <= reader.read_step(2, {"pressure"}).view().tets.size());
   const ToolRun step_text = inspect(store + " --step 2 --kdtree");
   CHECK(step_text.code == 0);
   CHECK(step_text.output.find("positions rigid") != std::string::npos);
@@ -178,7 +178,8 @@ TEST_CASE("a slice of a linear field has the expected pixels", "[inspect]") {
   product.kd_stage1.domain.lo = Vec3f(2, 0, 0);
   product.kd_stage1.domain.hi = Vec3f(4, 2, 2);
   product.domain = step_domain(product);
-  const HostStep step = assemble_host_step(product, 0, "f", false, false);
+  const HostStep host = assemble_host_step(product, 0, "f", false, false);
+  const StepView step = host.view();
 
   const SlicePlane plane = parse_slice_plane("z=0.7");
   CHECK(plane.axis == 2);

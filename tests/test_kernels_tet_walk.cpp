@@ -16,7 +16,7 @@ namespace {
 
 // A 3x3x3 box of Kuhn-split unit cubes over [0, 3]^3: 162 tetrahedra, many rays through its
 // vertices and along its edges and faces.
-HostStep grid_step() {
+StepArrays grid_step() {
   MeshBuilder mesh;
   mesh.add_grid({0, 0, 0}, {3, 3, 3}, 3, 3, 3, 0);
   return make_step(mesh, [](const Vec3f& p) { return 0.1f * p.x + 0.05f * p.y + 0.02f * p.z; });
@@ -47,7 +47,7 @@ double chord_in_box(const Vec3f& o, const Vec3f& d_in, float lo, float hi) {
 }  // namespace
 
 TEST_CASE("Plücker side products agree across a shared face", "[kernels][tet_walk]") {
-  const HostStep step = grid_step();
+  const StepArrays step = grid_step();
   const StepView view = step.view();
   std::mt19937 rng(7);
   std::uniform_real_distribution<float> u(-1.0f, 4.0f);
@@ -80,7 +80,7 @@ TEST_CASE("exit point of a single tetrahedron", "[kernels][tet_walk]") {
   mesh.add_vertex({0, 1, 0});
   mesh.add_vertex({0, 0, 1});
   mesh.add_tet(0, 1, 2, 3, 0);
-  const HostStep step = make_step(mesh, [](const Vec3f& p) { return p.x + 2 * p.y + 4 * p.z; });
+  const StepArrays step = make_step(mesh, [](const Vec3f& p) { return p.x + 2 * p.y + 4 * p.z; });
   // From inside toward +z: leaves through the slanted face 0 at z = 1 - 0.1 - 0.2.
   const Ray ray{{0.1f, 0.2f, 0.05f}, {0, 0, 1}};
   const TetExit exit = tet_exit(step.view(), 0, -1, ray);
@@ -95,7 +95,7 @@ TEST_CASE("exit point of a single tetrahedron", "[kernels][tet_walk]") {
 
 TEST_CASE("rays along faces, along edges and through vertices neither leak nor loop",
           "[kernels][tet_walk][render]") {
-  HostStep step = grid_step();
+  StepArrays step = grid_step();
   build_kd(step, 4);
   Renderer renderer;
   renderer.set_step(step.view());
@@ -133,7 +133,7 @@ TEST_CASE("rays along faces, along edges and through vertices neither leak nor l
 }
 
 TEST_CASE("a ray grazing the boundary face stays bounded and finite", "[kernels][tet_walk]") {
-  HostStep step = grid_step();
+  StepArrays step = grid_step();
   build_kd(step, 4);
   Renderer renderer;
   renderer.set_step(step.view());
@@ -149,7 +149,7 @@ TEST_CASE("a ray grazing the boundary face stays bounded and finite", "[kernels]
 }
 
 TEST_CASE("random rays through the grid recover their chord", "[kernels][tet_walk]") {
-  HostStep step = grid_step();
+  StepArrays step = grid_step();
   Renderer renderer;
   renderer.set_step(step.view());
   std::mt19937 rng(11);
@@ -176,7 +176,7 @@ TEST_CASE("random rays through the grid recover their chord", "[kernels][tet_wal
 }
 
 TEST_CASE("cell location by walking finds the containing tetrahedron", "[kernels][tet_walk]") {
-  const HostStep step = grid_step();
+  const StepArrays step = grid_step();
   const StepView view = step.view();
   std::mt19937 rng(3);
   std::uniform_real_distribution<float> u(0.01f, 2.99f);

@@ -26,9 +26,9 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "import/vtk_series.h"
 #include "import/vtk_source.h"
 #include "store/store_reader.h"
-#include "import/vtk_series.h"
 #include "store_fixture.h"
 #include "tool_run.h"
 
@@ -235,8 +235,8 @@ TEST_CASE("the store reproduces every preprocessed step bit for bit", "[preproce
     for (size_t v = 0; v < m.variables.size(); ++v) {
       const std::string& field = m.variables[v].name;
       INFO(field);
-      const HostStep expected = assemble_host_step(direct, v, field, true, true);
-      const HostStep read = reader.read_step(size_t(s), {field, true, true});
+      const StepArrays expected = unpack(assemble_host_step(direct, v, field, true, true));
+      const StepArrays read = unpack(reader.read_step(size_t(s), {field, true, true}));
       CHECK(same_bytes(read.vertices, expected.vertices));
       CHECK(same_bytes(read.tets, expected.tets));
       CHECK(same_bytes(read.neighbors, expected.neighbors));
@@ -265,7 +265,7 @@ TEST_CASE("the store reproduces every preprocessed step bit for bit", "[preproce
   }
 
   // Gradients of the linear pressure are exact (to float rounding) at every vertex.
-  const HostStep step1 = reader.read_step(1, {"pressure", true, false});
+  const StepArrays step1 = unpack(reader.read_step(1, {"pressure", true, false}));
   for (size_t i = 0; i < step1.vertex_gradients.size(); ++i) {
     CHECK(step1.vertex_gradients[i].x == Approx(1.0).margin(1e-3));
     CHECK(step1.vertex_gradients[i].y == Approx(2.0).margin(1e-3));

@@ -25,8 +25,8 @@ namespace {
 using hv::test::fresh_dir;
 
 // Step s has values in [s, 2s + 1] and time 0.5 s; the steps in `broken` cannot be read.
-HostStep make_step(int64_t step) {
-  HostStep h;
+StepArrays make_step(int64_t step) {
+  StepArrays h;
   h.step_index = step;
   h.time = 0.5 * static_cast<double>(step);
   h.field = std::string("p");
@@ -103,7 +103,7 @@ DirectStepSource counting_source(std::map<int64_t, int>& loads, std::vector<int6
       if (b == step) fail(ExitCode::corrupt_store, "step_{:06d}.chunk: checksum mismatch", step);
     ++loads[step];
     bytes += 1000 + static_cast<uint64_t>(step);
-    return make_step(step);
+    return pack(make_step(step));
   });
 }
 

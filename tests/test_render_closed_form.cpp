@@ -63,7 +63,7 @@ Vec4f expected(const Ray& ray, const std::vector<Plane>& planes, double* chord =
 }
 
 void compare_all_methods(const MeshBuilder& mesh, const std::vector<Plane>& planes) {
-  HostStep step = make_step(mesh, linear_field);
+  StepArrays step = make_step(mesh, linear_field);
   build_kd(step, 2);
   Renderer renderer;
   renderer.set_step(step.view());
@@ -135,7 +135,7 @@ TEST_CASE("single hexahedron as 6 tetrahedra: closed form", "[render][closed_for
 TEST_CASE("single hexahedron as 5 tetrahedra: closed form", "[render][closed_form]") {
   MeshBuilder mesh;
   mesh.add_cube5({0, 0, 0}, {1, 1, 1}, 0);
-  HostStep step = make_step(mesh, linear_field);
+  StepArrays step = make_step(mesh, linear_field);
   // The split is conforming: 4 interior faces, 12 boundary triangles.
   CHECK(step.boundary.size() == 12);
   compare_all_methods(mesh, unit_cube_planes());

@@ -66,7 +66,7 @@ TEST_CASE("two overlapping blocks render the overlap once", "[render][methods]")
   MeshBuilder mesh;
   mesh.add_grid({0, 0, 0}, {2, 2, 2}, 2, 2, 2, 0);
   mesh.add_grid({1.3f, 0, 0}, {3.3f, 2, 2}, 3, 2, 2, 1);  // other vertices, other cell sizes
-  HostStep step = make_step(mesh, ramp_field);
+  StepArrays step = make_step(mesh, ramp_field);
   build_kd(step, 6);
   Renderer renderer;
   renderer.set_step(step.view());
@@ -103,7 +103,7 @@ TEST_CASE("camera inside a near-body block, and inside two overlapping blocks",
   MeshBuilder mesh;
   mesh.add_grid({0, 0, 0}, {2, 2, 2}, 2, 2, 2, 0);
   mesh.add_grid({1.3f, 0, 0}, {3.3f, 2, 2}, 3, 2, 2, 1);
-  HostStep step = make_step(mesh, ramp_field);
+  StepArrays step = make_step(mesh, ramp_field);
   build_kd(step, 6);
   Renderer renderer;
   renderer.set_step(step.view());
@@ -137,7 +137,7 @@ TEST_CASE("non-convex boundary with re-entry: multi-pass exact, single-pass's mi
   MeshBuilder mesh;
   mesh.add_grid({0, 0, 0}, {3, 1, 2}, 3, 1, 2, 0,
                 [](int i, int, int k) { return !(i == 1 && k == 1); });
-  HostStep step = make_step(mesh, ramp_field);
+  StepArrays step = make_step(mesh, ramp_field);
   const std::vector<Box3f> cubes{Box3f{{0, 0, 0}, {3, 1, 1}}, Box3f{{0, 0, 1}, {1, 1, 2}},
                                  Box3f{{2, 0, 1}, {3, 1, 2}}};
   const CameraView cam =
@@ -168,7 +168,7 @@ TEST_CASE("non-convex boundary with re-entry: multi-pass exact, single-pass's mi
 }
 
 TEST_CASE("NaN values are transparent and counted; never a NaN pixel", "[render][methods]") {
-  HostStep step = hybrid_fixture();
+  StepArrays step = hybrid_fixture();
   const CameraView cam = hybrid_camera(24);
   Renderer renderer;
   renderer.set_step(step.view());
@@ -205,7 +205,7 @@ TEST_CASE("NaN values are transparent and counted; never a NaN pixel", "[render]
 
 TEST_CASE("single-pass and multi-pass against the reference on a hybrid step",
           "[render][methods]") {
-  const HostStep step = hybrid_fixture();
+  const StepArrays step = hybrid_fixture();
   Renderer renderer;
   renderer.set_step(step.view());
   const CameraView cam = hybrid_camera(40);
@@ -232,7 +232,7 @@ TEST_CASE("single-pass and multi-pass against the reference on a hybrid step",
 }
 
 TEST_CASE("camera inside the AMR domain, outside the near-body grid", "[render][methods]") {
-  const HostStep step = hybrid_fixture();
+  const StepArrays step = hybrid_fixture();
   Renderer renderer;
   renderer.set_step(step.view());
   const CameraView cam =
@@ -248,7 +248,7 @@ TEST_CASE("camera inside the AMR domain, outside the near-body grid", "[render][
 }
 
 TEST_CASE("renders are deterministic and settings are validated", "[render][methods]") {
-  const HostStep step = hybrid_fixture();
+  const StepArrays step = hybrid_fixture();
   Renderer renderer;
   renderer.set_step(step.view());
   const CameraView cam = hybrid_camera(16);
@@ -265,7 +265,7 @@ TEST_CASE("renders are deterministic and settings are validated", "[render][meth
   bad.fine_samples_per_voxel = 0.0f;
   CHECK_THROWS_AS(renderer.render(cam, bad), hv::Error);
   // Single-pass needs the KD stage 2.
-  HostStep no_kd = hybrid_fixture();
+  StepArrays no_kd = hybrid_fixture();
   no_kd.kd_nodes = {KdNode{0.0f, KdNode::pack(KdNode::kLeaf, 0), -1}};
   Renderer other;
   other.set_step(no_kd.view());
@@ -274,7 +274,7 @@ TEST_CASE("renders are deterministic and settings are validated", "[render][meth
 
 TEST_CASE("multi-pass run pass by pass over the image (as the GPU launches it) equals the CPU",
           "[render][methods]") {
-  const HostStep step = hybrid_fixture();
+  const StepArrays step = hybrid_fixture();
   Renderer renderer;
   renderer.set_step(step.view());
   const CameraView cam = hybrid_camera(24);
@@ -308,7 +308,7 @@ TEST_CASE("skipping the shading of clear AMR segments changes no pixel", "[rende
   // Zero extinction below 0.35 and above 0.75 of the fixture's values, shading on: the AMR
   // march skips the gradients of segments there. Against the same frame with no clear range
   // claimed (every sample shaded), every pixel and depth must be bit-identical.
-  const HostStep step = hybrid_fixture();
+  const StepArrays step = hybrid_fixture();
   RenderSettings settings = settings_for(Method::multi_pass, 0.0f, 1.0f, 21, [](float s) {
     const float w = s < 0.35f || s > 0.75f ? 0.0f : 3.0f * (s - 0.3f);
     return Vec4f{s, 1.0f - s, 0.5f, w};

@@ -6,8 +6,8 @@
 #include <filesystem>
 #include <string>
 
-#include "store/store_reader.h"
 #include "render_fixtures.h"
+#include "store/store_reader.h"
 
 using namespace hv;
 namespace fs = std::filesystem;
@@ -34,7 +34,7 @@ TEST_CASE("tiny synthetic turbine: single-pass and multi-pass against the refere
   REQUIRE(run(bin_dir() + "/hv-synth --size tiny --steps 1 --seam-mismatch 0.3 -o " + series) == 0);
   REQUIRE(run(bin_dir() + "/hv-preprocess " + series + "/series.pvd -o " + store) == 0);
   const StoreReader reader = StoreReader::open(store);
-  const HostStep step = reader.read_step(0, StepNeeds{"vorticity_magnitude", true, true});
+  const StepArrays step = unpack(reader.read_step(0, StepNeeds{"vorticity_magnitude", true, true}));
   REQUIRE(!step.tets.empty());
   REQUIRE(!step.patches.empty());
   REQUIRE(step.block_count > 1);
@@ -67,7 +67,7 @@ TEST_CASE("tiny synthetic turbine: single-pass and multi-pass against the refere
                                         << psnr_multi << " dB, single-pass " << psnr_single
                                         << " dB; layers <= " << multi.stats.max_layers);
   // The near-body grid matters in this image: without it the error is far larger.
-  HostStep off_body = step;
+  StepArrays off_body = step;
   off_body.vertices.clear();
   off_body.tets.clear();
   off_body.neighbors.clear();

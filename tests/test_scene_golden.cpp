@@ -92,8 +92,8 @@ void write_diff(const LoadedImage& actual, const LoadedImage& golden, const std:
 void check_golden(const std::string& name, Method method) {
   Scene scene = parse_scene(kSceneText, "golden.toml", std::string(HV_SOURCE_DIR) + "/configs");
   scene.method = method;
-  const HostStep fixture = test::hybrid_fixture();
-  DirectStepSource source([&](int64_t, uint64_t&) { return fixture; });
+  const StepArrays fixture = test::hybrid_fixture();
+  DirectStepSource source([&](int64_t, uint64_t&) { return pack(fixture); });
   std::unique_ptr<FrameRenderer> renderer = make_cpu_frame_renderer();
 
   const fs::path out = fs::path(HV_TEST_BINARY_DIR) / "test_out" / "golden";

@@ -157,11 +157,11 @@ NearBodyBlock prism_layers(int n, double w, const std::vector<double>& z_levels)
 }
 
 // The renderer's step of a tetrahedralized block, with ramp_field and a KD-tree.
-HostStep step_of(const TetBlock& tets, int leaf_cells) {
+StepArrays step_of(const TetBlock& tets, int leaf_cells) {
   MeshBuilder mesh;
   for (const Vec3d& p : tets.points) mesh.add_vertex({float(p.x), float(p.y), float(p.z)});
   for (const Tet& t : tets.tets) mesh.add_tet(t.v[0], t.v[1], t.v[2], t.v[3], 0);
-  HostStep step = make_step(mesh, ramp_field);
+  StepArrays step = make_step(mesh, ramp_field);
   build_kd(step, leaf_cells);
   return step;
 }
@@ -169,8 +169,8 @@ HostStep step_of(const TetBlock& tets, int leaf_cells) {
 // The hybrid fixture moved to p * scale + offset, its field unchanged in the moved coordinates
 // (gradients scaled by 1/scale), so that with extinction divided by `scale` every image is the
 // same as the original's.
-HostStep transformed_hybrid(float scale, const Vec3f& offset) {
-  HostStep step = hybrid_fixture();
+StepArrays transformed_hybrid(float scale, const Vec3f& offset) {
+  StepArrays step = hybrid_fixture();
   auto move = [&](const Vec3f& p) { return p * scale + offset; };
   for (Vec3f& v : step.vertices) v = move(v);
   for (Vec3f& g : step.vertex_gradients) g = g * (1.0f / scale);
@@ -200,7 +200,7 @@ TEST_CASE("rays on AMR patch faces, patch edges, KD planes and the boundary plan
   // blend of them: each method's pixel must lie between those of the ray moved by 3e-4 into
   // each octant around it (margin 2e-3), and single- and multi-pass must match the reference for
   // the exact ray (margin 1e-2, the methods' error on this fixture).
-  HostStep step = hybrid_fixture();
+  StepArrays step = hybrid_fixture();
   Renderer renderer;
   renderer.set_step(step.view());
   struct Case {
@@ -262,7 +262,7 @@ TEST_CASE("near-flat tetrahedra: a layer 1e-4 to 1e-7 thick inside the grid", "[
     MeshBuilder mesh;
     mesh.add_grid({0, 0, 0}, {2, 2, 2}, 2, 2, 3, 0);
     set_layer_heights(mesh, 2, 2, {0.0f, 1.0f, 1.0f + eps, 2.0f});
-    HostStep step = make_step(mesh, ramp_field);
+    StepArrays step = make_step(mesh, ramp_field);
     build_kd(step, 6);
     Renderer renderer;
     renderer.set_step(step.view());
@@ -305,7 +305,7 @@ TEST_CASE("boundary-layer prisms of aspect ratio 1e-4 at grazing incidence", "[s
     volume += v;
   }
   CHECK(volume == Approx(z_levels.back()).epsilon(1e-9));
-  const HostStep step = step_of(tets, 8);
+  const StepArrays step = step_of(tets, 8);
   Renderer renderer;
   renderer.set_step(step.view());
   const float height = float(z_levels.back());
@@ -348,7 +348,7 @@ TEST_CASE("near-flat prisms pass validation; inverted ones are rejected naming t
     CHECK(tet_signed_volume(tets.points[size_t(t.v[0])], tets.points[size_t(t.v[1])],
                             tets.points[size_t(t.v[2])], tets.points[size_t(t.v[3])]) > 0.0);
   // Renders of the near-flat block match the closed form for every method.
-  const HostStep step = step_of(tets, 4);
+  const StepArrays step = step_of(tets, 4);
   Renderer renderer;
   renderer.set_step(step.view());
   const CameraView cam =
@@ -379,7 +379,7 @@ TEST_CASE("very small, very large and far-from-origin scenes render the same pic
   // transformed scene's reference, as on the original.
   const CameraView original_cam = hybrid_camera(32);
   Renderer original_renderer;
-  const HostStep original = hybrid_fixture();
+  const StepArrays original = hybrid_fixture();
   original_renderer.set_step(original.view());
   struct Case {
     const char* what;
@@ -394,7 +394,7 @@ TEST_CASE("very small, very large and far-from-origin scenes render the same pic
       {"scale 1e3, offset 1e5", 1e3f, {1e5f, 1e5f, -1e5f}, 55.0},
   };
   for (const Case& c : cases) {
-    const HostStep step = transformed_hybrid(c.scale, c.offset);
+    const StepArrays step = transformed_hybrid(c.scale, c.offset);
     Renderer renderer;
     renderer.set_step(step.view());
     const CameraView cam =
@@ -421,7 +421,7 @@ TEST_CASE("infinite field values are transparent and counted; never a NaN pixel"
   // +inf and -inf on near-body vertices (values and gradients) and -inf in the AMR: each sample
   // or segment touching one adds nothing and is counted, as NaN is (test_render_methods.cpp);
   // no pixel is NaN or infinite and none becomes more opaque than the clean image.
-  HostStep step = hybrid_fixture();
+  StepArrays step = hybrid_fixture();
   const CameraView cam = hybrid_camera(24);
   Renderer renderer;
   renderer.set_step(step.view());

@@ -27,7 +27,7 @@ bool same_bytes(const std::vector<T>& a, const std::vector<T>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
 }
 
-void require_identical(const HostStep& a, const HostStep& b) {
+void require_identical(const StepArrays& a, const StepArrays& b) {
   CHECK(a.step_index == b.step_index);
   CHECK(a.time == b.time);
   CHECK(a.field == b.field);
@@ -232,10 +232,10 @@ TEST_CASE("base + delta reproduces every step bit for bit", "[store]") {
         const bool gradients = v == 0;
         INFO("step " << s << " field " << field);
         ReadStats stats;
-        const HostStep read = reader.read_step(s, {field, gradients, true}, &stats);
-        require_identical(read, assemble_host_step(truth, v, field, gradients, true));
+        const StepArrays read = unpack(reader.read_step(s, {field, gradients, true}, &stats));
+        require_identical(read, unpack(assemble_host_step(truth, v, field, gradients, true)));
         CHECK(stats.bytes_read > 0);
-        CHECK(check_host_step(read, "read").empty());
+        CHECK(check_step(read.view(), "read").empty());
       }
     }
     CHECK(reader.verify().empty());
@@ -247,8 +247,8 @@ TEST_CASE("read_step fetches only what a scene needs", "[store]") {
   hv::test::write_fixture_store(dir.str("s"), 2, Codec::none);
   const StoreReader reader = StoreReader::open(dir.str("s"));
   ReadStats lean, full;
-  const HostStep a = reader.read_step(1, {"pressure", false, false}, &lean);
-  const HostStep b = reader.read_step(1, {"pressure", true, true}, &full);
+  const StepArrays a = unpack(reader.read_step(1, {"pressure", false, false}, &lean));
+  const StepArrays b = unpack(reader.read_step(1, {"pressure", true, true}, &full));
   CHECK(a.vertex_gradients.empty());
   CHECK(b.vertex_gradients.size() == b.vertices.size());
   CHECK(a.kd_nodes.size() == 3);  // stage 1 alone
@@ -273,7 +273,7 @@ TEST_CASE("a variable's range over the store comes from the summaries alone", "[
   for (size_t v = 0; v < reader.manifest().variables.size(); ++v) {
     float lo = std::numeric_limits<float>::infinity(), hi = -lo;
     for (size_t step = 0; step < reader.step_count(); ++step) {
-      const HostStep host = reader.read_step(step, {reader.manifest().variables[v].name});
+      const StepArrays host = unpack(reader.read_step(step, {reader.manifest().variables[v].name}));
       lo = std::min(lo, host.value_min);
       hi = std::max(hi, host.value_max);
     }

@@ -291,7 +291,7 @@ TEST_CASE("a step the GPU cannot hold even alone fails with both sizes", "[strea
 TEST_CASE("a step not yet read is waited for and reported from disk", "[stream][cache]") {
   std::promise<void> gate;
   std::shared_future<void> opened = gate.get_future().share();
-  StepLoader loader = [opened](int64_t step, LoadTimes&) {
+  StepLoader loader = [opened](int64_t step, LoadTimes&, bool) {
     opened.wait();
     return test::make_fake_step(step, 16);
   };

@@ -23,14 +23,17 @@ namespace hv::test {
 
 // A step with `value_count` vertex values, each equal to the step index, so a view proves
 // which step it holds; packed it takes value_count * 4 bytes rounded up to 256.
-inline HostStep make_fake_step(int64_t step, uint64_t value_count) {
-  HostStep host;
-  host.step_index = step;
-  host.time = 0.5 * static_cast<double>(step);
-  host.field = "pressure";
-  host.vertex_values.assign(value_count, static_cast<float>(step));
-  host.value_min = host.value_max = static_cast<float>(step);
-  return host;
+inline StepArrays make_fake_arrays(int64_t step, uint64_t value_count) {
+  StepArrays arrays;
+  arrays.step_index = step;
+  arrays.time = 0.5 * static_cast<double>(step);
+  arrays.field = "pressure";
+  arrays.vertex_values.assign(value_count, static_cast<float>(step));
+  arrays.value_min = arrays.value_max = static_cast<float>(step);
+  return arrays;
+}
+inline HostStep make_fake_step(int64_t step, uint64_t value_count, bool page_locked = false) {
+  return pack(make_fake_arrays(step, value_count), page_locked);
 }
 
 struct FakeLoader {
@@ -40,14 +43,14 @@ struct FakeLoader {
   std::atomic<int> calls{0};
 
   StepLoader loader() {
-    return [this](int64_t step, LoadTimes& times) {
+    return [this](int64_t step, LoadTimes& times, bool page_locked) {
       ++calls;
       if (delay.count() > 0) std::this_thread::sleep_for(delay);
       if (corrupt.count(step)) {
         fail(ExitCode::corrupt_store,
              "run.hvs/step_{:04d}.chunk: section 'values' fails its checksum", step);
       }
-      HostStep host = make_fake_step(step, value_count(step));
+      HostStep host = make_fake_step(step, value_count(step), page_locked);
       times.bytes_read = host.bytes();
       times.read_s = 1e-3;
       times.decompress_s = 2e-3;
@@ -59,15 +62,16 @@ struct FakeLoader {
 // "Device" memory is host memory here; a view into it is checked against the buffer's range.
 class FakeDeviceStep : public DeviceUpload {
  public:
-  FakeDeviceStep(const PackedStep& step, std::chrono::microseconds delay,
+  FakeDeviceStep(const HostStep& step, std::chrono::microseconds delay,
                  std::shared_ptr<std::atomic<uint64_t>> live = nullptr)
       : memory_(step.bytes()),
         view_(),
         bytes_(step.bytes()),
         delay_(delay),
         live_(std::move(live)) {
-    if (step.bytes() > 0) std::memcpy(memory_.data(), step.buffer.data(), step.bytes());
-    view_ = step.view_at(memory_.data());
+    if (step.bytes() > 0) std::memcpy(memory_.data(), step.buffer().data(), step.bytes());
+    view_ = step.layout().view_at(memory_.data());
+    static_cast<StepScalars&>(view_) = step;
     if (live_) *live_ += bytes_;
   }
   ~FakeDeviceStep() override {
@@ -96,7 +100,7 @@ class FakeDeviceLevel : public DeviceLevel {
   explicit FakeDeviceLevel(uint64_t free_bytes, std::chrono::microseconds delay = {},
                            uint64_t real_bytes = 0)
       : free_(free_bytes), delay_(delay), real_(real_bytes) {}
-  std::unique_ptr<DeviceUpload> upload(const PackedStep& step) override {
+  std::unique_ptr<DeviceUpload> upload(const HostStep& step) override {
     ++uploads;
     if (real_ != 0 && *live_ + step.bytes() > real_) {
       ++out_of_memory;

@@ -5,7 +5,7 @@
 #include <catch2/catch.hpp>
 
 #include "core/error.h"
-#include "stream/packed_step.h"
+#include "store/host_step.h"
 #include "stream/step_priority.h"
 #include "test_stream_fakes.h"
 
@@ -72,7 +72,7 @@ TEST_CASE("with a schedule steps come in the order the frames need them", "[stre
 }
 
 TEST_CASE("a packed step is one aligned buffer with every array at its offset", "[stream]") {
-  HostStep host = test::make_fake_step(7, 10);
+  StepArrays host = test::make_fake_arrays(7, 10);
   host.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
   host.tets = {{{0, 1, 2, 3}}};
   host.neighbors = {{{-1, -1, -1, -1}}};
@@ -81,11 +81,15 @@ TEST_CASE("a packed step is one aligned buffer with every array at its offset", 
   host.kd_nodes = {{0.5f, KdNode::pack(KdNode::kLeaf, 3), 0}};
   host.domain = {{0, 0, 0}, {1, 1, 1}};
   host.block_count = 1;
-  const PackedStep packed = pack_step(host, false);
-  CHECK(packed.bytes() == packed_size(host));
+  const HostStep packed = pack(host);
+  CHECK(packed.bytes() == StepLayout::plan(counts_of(host.view())).bytes);
+  CHECK(packed.bytes() >= host.bytes());
   CHECK(packed.bytes() % kPinnedAlignment == 0);
-  CHECK(reinterpret_cast<uintptr_t>(packed.buffer.data()) % kPinnedAlignment == 0);
-  for (const PackedArray& array : packed.arrays) CHECK(array.offset % kPinnedAlignment == 0);
+  CHECK(reinterpret_cast<uintptr_t>(packed.buffer().data()) % kPinnedAlignment == 0);
+  for (const StepLayout::Array& array : packed.layout().arrays)
+    CHECK(array.offset % kPinnedAlignment == 0);
+  CHECK(packed.step_index == 7);
+  CHECK(packed.field == "pressure");
   const StepView view = packed.view();
   REQUIRE(view.vertex_values.size() == 10);
   CHECK(view.vertex_values[9] == 7.0f);
@@ -100,8 +104,8 @@ TEST_CASE("a packed step is one aligned buffer with every array at its offset", 
   CHECK(view.domain.hi.x == 1.0f);
   // Rebasing: a copy of the buffer elsewhere gives the same data at the same offsets.
   std::vector<std::byte> copy(packed.bytes());
-  std::memcpy(copy.data(), packed.buffer.data(), packed.bytes());
-  const StepView moved = packed.view_at(copy.data());
+  std::memcpy(copy.data(), packed.buffer().data(), packed.bytes());
+  const StepView moved = packed.layout().view_at(copy.data());
   CHECK(reinterpret_cast<const std::byte*>(moved.vertex_values.data()) >= copy.data());
   CHECK(moved.vertex_values[0] == 7.0f);
   CHECK(moved.tets[0].v[1] == 1);

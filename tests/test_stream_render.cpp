@@ -85,12 +85,12 @@ struct RecordingLoader {
   std::multiset<int64_t> asked;
   StepLoader loader() {
     StepLoader inner = fake.loader();
-    return [this, inner](int64_t step, LoadTimes& times) {
+    return [this, inner](int64_t step, LoadTimes& times, bool page_locked) {
       {
         std::lock_guard lock(mutex);
         asked.insert(step);
       }
-      return inner(step, times);
+      return inner(step, times, page_locked);
     };
   }
 };

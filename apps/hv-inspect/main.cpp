@@ -66,7 +66,7 @@ int main(int argc, char** argv) {
       const hv::SlicePlane plane = hv::parse_slice_plane(slice);
       const std::string name = field.empty() ? reader.manifest().variables.at(0).name : field;
       const hv::HostStep host = reader.read_step(chosen, {name, false, false});
-      const hv::SliceImage image = hv::render_slice(host, plane, width);
+      const hv::SliceImage image = hv::render_slice(host.view(), plane, width);
       hv::write_slice_png(output, image);
       out["slice"] = {{"file", output},
                       {"field", name},

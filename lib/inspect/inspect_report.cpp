@@ -7,8 +7,8 @@
 
 #include "core/error.h"
 #include "core/parse.h"
-#include "store/chunk_io.h"
 #include "mesh/cell_types.h"
+#include "store/chunk_io.h"
 
 namespace hv {
 

@@ -31,7 +31,7 @@ bool barycentric(const Vec3f& p, const Vec3f& a, const Vec3f& b, const Vec3f& c,
   return true;
 }
 
-float sample_patch(const HostStep& step, const AmrPatchView& patch, const Vec3f& p) {
+float sample_patch(const StepView& step, const AmrPatchView& patch, const Vec3f& p) {
   float f[3];
   int i0[3];
   for (int a = 0; a < 3; ++a) {
@@ -95,13 +95,13 @@ void slice_color(float t, uint8_t rgb[3]) {
   }
 }
 
-SliceImage render_slice(const HostStep& step, const SlicePlane& plane, int field_width) {
+SliceImage render_slice(const StepView& step, const SlicePlane& plane, int field_width) {
   HV_CHECK(plane.axis >= 0 && plane.axis < 3 && field_width > 0);
   SliceImage image;
   image.u_axis = plane.axis == 0 ? 1 : 0;
   image.v_axis = plane.axis == 2 ? 1 : 2;
   const Box3f& domain = step.domain;
-  if (domain.empty()) fail(ExitCode::usage, "step {} has an empty domain", step.step_index);
+  if (domain.empty()) fail(ExitCode::usage, "the step has an empty domain");
   if (plane.value < domain.lo[plane.axis] || plane.value > domain.hi[plane.axis]) {
     fail(ExitCode::usage, "--slice {}={}: outside the domain {} .. {}", char('x' + plane.axis),
          plane.value, domain.lo[plane.axis], domain.hi[plane.axis]);

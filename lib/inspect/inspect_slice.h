@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "store/host_step.h"
+#include "kernels/step_view.h"
 #include "core/math.h"
 
 namespace hv {
@@ -36,7 +36,7 @@ struct SliceImage {
 };
 
 // `field_width`: pixels across the sampled area (the height follows the domain's aspect).
-SliceImage render_slice(const HostStep& step, const SlicePlane& plane, int field_width = 512);
+SliceImage render_slice(const StepView& step, const SlicePlane& plane, int field_width = 512);
 
 // The colour of the map at t in [0, 1] (sRGB bytes).
 void slice_color(float t, uint8_t rgb[3]);

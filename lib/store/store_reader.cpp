@@ -149,7 +149,8 @@ StepProduct StoreReader::read_parts(size_t step, int variable, bool gradients, b
   return product;
 }
 
-HostStep StoreReader::read_step(size_t step, const StepNeeds& needs, ReadStats* stats) const {
+HostStep StoreReader::read_step(size_t step, const StepNeeds& needs, ReadStats* stats,
+                                bool page_locked) const {
   const auto start = std::chrono::steady_clock::now();
   const int variable = state_->manifest.variable_index(needs.field);
   if (variable < 0) {
@@ -163,8 +164,8 @@ HostStep StoreReader::read_step(size_t step, const StepNeeds& needs, ReadStats* 
   SectionTiming timing;
   const StepProduct product = read_parts(step, variable, needs.gradients, needs.kd_stage2, &timing);
   HostStep host = assemble_host_step(product, static_cast<size_t>(variable), needs.field,
-                                     needs.gradients, needs.kd_stage2);
-  require_sound_step(host, chunk_path(step));
+                                     needs.gradients, needs.kd_stage2, page_locked);
+  require_sound_step(host.view(), chunk_path(step));
   if (stats != nullptr) {
     stats->bytes_read += timing.bytes_read;
     stats->read_s += timing.read_s;
@@ -236,7 +237,7 @@ std::vector<StoreProblem> StoreReader::verify() const {
       }
       for (size_t v = 0; v < m.variables.size(); ++v) {
         const HostStep host = assemble_host_step(product, v, m.variables[v].name, true, true);
-        const std::vector<std::string> found = check_host_step(host, path, 1);
+        const std::vector<std::string> found = check_step(host.view(), path, 1);
         if (!found.empty()) {
           problems.push_back({path, "", found.front()});
           break;

@@ -41,7 +41,9 @@ class StoreReader {
   std::string chunk_path(size_t step) const;
   std::string base_path() const;
 
-  HostStep read_step(size_t step, const StepNeeds& needs, ReadStats* stats = nullptr) const;
+  // `page_locked`: the step's buffer is page-locked (a GPU level will copy it).
+  HostStep read_step(size_t step, const StepNeeds& needs, ReadStats* stats = nullptr,
+                     bool page_locked = false) const;
 
   // The step's summary section alone (counts, modes, ranges), for hv-inspect.
   StepSummary read_summary(size_t step) const;

@@ -10,10 +10,10 @@
 #include <string>
 #include <vector>
 
-#include "store/host_step.h"
 #include "core/math.h"
 #include "kdtree/kd_build.h"
 #include "kernels/step_view.h"
+#include "store/host_step.h"
 
 namespace hv {
 
@@ -86,8 +86,10 @@ struct StepNeeds {
 
 // Global ids: vertices and tets of block b follow those of blocks 0..b-1.
 // `variable` indexes product.variables.
+// The HostStep is filled in place (page-locked when asked: the GPU level copies it whole).
 HostStep assemble_host_step(const StepProduct& product, size_t variable,
-                            const std::string& field_name, bool gradients, bool kd_stage2);
+                            const std::string& field_name, bool gradients, bool kd_stage2,
+                            bool page_locked = false);
 
 // Min/max over the finite values of both grids (0, 0 when none is finite).
 void compute_value_range(StepVariable& variable);

@@ -6,8 +6,7 @@
 
 namespace hv {
 
-std::vector<std::string> check_host_step(const HostStep& step, const std::string& where,
-                                         size_t limit) {
+std::vector<std::string> check_step(const StepView& step, const std::string& where, size_t limit) {
   std::vector<std::string> problems;
   auto report = [&](std::string message) {
     if (problems.size() < limit) problems.push_back(where + ": " + std::move(message));
@@ -85,8 +84,8 @@ std::vector<std::string> check_host_step(const HostStep& step, const std::string
   return problems;
 }
 
-void require_sound_step(const HostStep& step, const std::string& where) {
-  const std::vector<std::string> problems = check_host_step(step, where, 1);
+void require_sound_step(const StepView& step, const std::string& where) {
+  const std::vector<std::string> problems = check_step(step, where, 1);
   if (!problems.empty()) throw Error(ExitCode::corrupt_store, problems.front());
 }
 

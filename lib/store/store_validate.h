@@ -6,15 +6,15 @@
 #include <string>
 #include <vector>
 
-#include "store/host_step.h"
+#include "kernels/step_view.h"
 
 namespace hv {
 
 // Messages naming `where` and the element; empty when sound. At most `limit` messages.
-std::vector<std::string> check_host_step(const HostStep& step, const std::string& where,
-                                         size_t limit = 10);
+std::vector<std::string> check_step(const StepView& step, const std::string& where,
+                                    size_t limit = 10);
 
 // Throws Error(corrupt_store) with the first problem.
-void require_sound_step(const HostStep& step, const std::string& where);
+void require_sound_step(const StepView& step, const std::string& where);
 
 }  // namespace hv

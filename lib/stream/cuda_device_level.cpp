@@ -4,6 +4,7 @@
 #include <cuda_runtime.h>
 
 #include "core/cuda_check.h"
+#include "stream/device_step.h"
 #endif
 
 #include <string>
@@ -17,30 +18,21 @@ namespace {
 
 class CudaUpload : public DeviceUpload {
  public:
-  CudaUpload(const PackedStep& step, cudaStream_t stream) : stream_(stream), bytes_(step.bytes()) {
+  CudaUpload(const HostStep& step, cudaStream_t stream) {
     HV_CUDA_CHECK(cudaEventCreateWithFlags(&done_, cudaEventDisableTiming));
-    if (bytes_ > 0) {
-      HV_CUDA_CHECK(cudaMallocAsync(&base_, bytes_, stream_));
-      HV_CUDA_CHECK(
-          cudaMemcpyAsync(base_, step.buffer.data(), bytes_, cudaMemcpyHostToDevice, stream_));
-    }
-    HV_CUDA_CHECK(cudaEventRecord(done_, stream_));
-    view_ = step.view_at(static_cast<const std::byte*>(base_));
+    step_ = DeviceStep::upload(step, stream);
+    HV_CUDA_CHECK(cudaEventRecord(done_, stream));
   }
   ~CudaUpload() override {
-    if (base_ != nullptr) cudaFreeAsync(base_, stream_);
     if (done_ != nullptr) cudaEventDestroy(done_);
   }
   void wait() override { HV_CUDA_CHECK(cudaEventSynchronize(done_)); }
-  StepView view() const override { return view_; }
-  uint64_t bytes() const override { return bytes_; }
+  StepView view() const override { return step_.view(); }
+  uint64_t bytes() const override { return step_.bytes(); }
 
  private:
-  cudaStream_t stream_;
   cudaEvent_t done_ = nullptr;
-  void* base_ = nullptr;
-  uint64_t bytes_;
-  StepView view_;
+  DeviceStep step_;
 };
 
 class CudaDeviceLevel : public DeviceLevel {
@@ -52,7 +44,7 @@ class CudaDeviceLevel : public DeviceLevel {
     cudaStreamSynchronize(stream_);
     cudaStreamDestroy(stream_);
   }
-  std::unique_ptr<DeviceUpload> upload(const PackedStep& step) override {
+  std::unique_ptr<DeviceUpload> upload(const HostStep& step) override {
     return std::make_unique<CudaUpload>(step, stream_);
   }
   uint64_t free_bytes() const override {

@@ -3,13 +3,13 @@
 // thread, so a render never waits on a copy other than the one for the step it needs.
 //
 // Contract for an implementation:
-//  - upload() starts copying `step.buffer` (pinned host memory) into one device allocation of
+//  - upload() starts copying `step.buffer()` (pinned host memory) into one device allocation of
 //    step.bytes() on the backend's copy stream, records an event after the copy and returns at
 //    once; `step` stays alive and unchanged until the returned DeviceUpload's wait() has returned.
 //  - DeviceUpload::wait() blocks until that event has completed (cudaEventSynchronize), and throws
-//    hv::Error on a failed copy. view() is step.view_at(device pointer): valid on the device
-//    after wait(). Destroying the DeviceUpload frees the device memory (the cache does that only
-//    when no render uses it).
+//    hv::Error on a failed copy. view() is step.layout().view_at(device pointer): valid on the
+//    device after wait(). Destroying the DeviceUpload frees the device memory (the cache does that
+//    only when no render uses it).
 //  - free_bytes() reports the device's free memory (cudaMemGetInfo), from which --gpu-cache
 //    defaults.
 #pragma once
@@ -20,7 +20,7 @@
 
 #include "core/error.h"
 #include "kernels/step_view.h"
-#include "stream/packed_step.h"
+#include "store/host_step.h"
 
 namespace hv {
 
@@ -38,7 +38,7 @@ class DeviceUpload {
 class DeviceLevel {
  public:
   virtual ~DeviceLevel() = default;
-  virtual std::unique_ptr<DeviceUpload> upload(const PackedStep& step) = 0;
+  virtual std::unique_ptr<DeviceUpload> upload(const HostStep& step) = 0;
   virtual uint64_t free_bytes() const = 0;
   virtual std::string name() const = 0;  // for logs, e.g. "NVIDIA H100 80GB HBM3"
 };

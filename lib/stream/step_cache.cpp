@@ -8,7 +8,7 @@
 #include <spdlog/spdlog.h>
 
 #include "core/parse.h"
-#include "stream/pinned_memory.h"
+#include "stream/memory_budget.h"
 
 namespace hv {
 namespace {
@@ -27,8 +27,8 @@ constexpr size_t kMaxEvents = 1 << 16;
 // State of one step in the two levels. Invariants: `host` and `loading` exclude each other;
 // `device` and `uploading` too; an upload runs only from a resident host copy.
 struct StepCache::Entry {
-  std::shared_ptr<const PackedStep> host;  // L2 copy
-  std::shared_ptr<DeviceUpload> device;    // L1 copy, complete
+  std::shared_ptr<const HostStep> host;  // L2 copy
+  std::shared_ptr<DeviceUpload> device;  // L1 copy, complete
   bool loading = false;
   bool uploading = false;
   bool failed = false;
@@ -36,7 +36,7 @@ struct StepCache::Entry {
   std::string error;
   int leases = 0;
   int waiters = 0;     // acquires blocked on this step: fetched before anything else
-  uint64_t bytes = 0;  // packed size, once known
+  uint64_t bytes = 0;  // the step's buffer size, once known
   LoadTimes load;      // the load (and upload) that brought the current copy up
   double upload_s = 0.0;
   bool load_reported = true;    // the read's times went into some acquire's stats
@@ -408,7 +408,8 @@ void StepCache::do_load(std::unique_lock<std::mutex>& lock, int64_t step) {
   ExitCode error_code = ExitCode::ok;
   std::string error;
   try {
-    host_step = loader_(step, times);
+    // Read straight into the step's one buffer, page-locked when a GPU level will copy it.
+    host_step = loader_(step, times, device_ != nullptr);
   } catch (const Error& e) {
     error_code = e.code();
     error = fmt::format("step {}: {}", step, e.what());
@@ -416,7 +417,7 @@ void StepCache::do_load(std::unique_lock<std::mutex>& lock, int64_t step) {
     error_code = ExitCode::runtime;
     error = fmt::format("step {}: {}", step, e.what());
   }
-  const uint64_t bytes = error.empty() ? packed_size(host_step) : 0;
+  const uint64_t bytes = error.empty() ? host_step.bytes() : 0;
   lock.lock();
   Entry& entry = entries_[static_cast<size_t>(step)];
   entry.loading = false;
@@ -438,31 +439,11 @@ void StepCache::do_load(std::unique_lock<std::mutex>& lock, int64_t step) {
     ++counters_.discarded_loads;
     return;
   }
-  // Reserve the bytes, then copy into the (page-locked) buffer without holding the lock.
   host_used_ += bytes;
   counters_.peak_host_bytes = std::max(counters_.peak_host_bytes, host_used_);
-  entry.loading = true;
-  lock.unlock();
-  const auto pack_start = Clock::now();
-  std::shared_ptr<const PackedStep> packed;
-  try {
-    packed = std::make_shared<const PackedStep>(pack_step(host_step, device_ != nullptr));
-  } catch (const std::exception& e) {
-    error = fmt::format("step {}: {}", step, e.what());
-  }
-  times.reconstruct_s += seconds_since(pack_start);
-  host_step = HostStep();
-  lock.lock();
-  entry.loading = false;
-  if (!packed) {
-    host_used_ -= bytes;
-    fail_step(step, ExitCode::runtime, error);
-    return;
-  }
-  HV_CHECK(packed->bytes() == bytes);
-  entry.time = packed->time;
-  entry.field = packed->field;
-  entry.host = std::move(packed);
+  entry.time = host_step.time;
+  entry.field = host_step.field;
+  entry.host = std::make_shared<const HostStep>(std::move(host_step));
   entry.bytes = bytes;
   entry.load = times;
   entry.load_reported = false;
@@ -472,7 +453,7 @@ void StepCache::do_upload(std::unique_lock<std::mutex>& lock, int64_t step) {
   ++counters_.uploads;
   record(CacheEvent::upload, step);
   Entry& entry = entries_[static_cast<size_t>(step)];
-  const std::shared_ptr<const PackedStep> host = entry.host;
+  const std::shared_ptr<const HostStep> host = entry.host;
   const uint64_t bytes = entry.bytes;
   lock.unlock();
   const auto start = Clock::now();

@@ -1,16 +1,16 @@
 // StepCache: the three-level cache of DESIGN.md decision 8 (paper section 6.1). L1 is device
 // memory (present when a DeviceLevel is given), L2 is host memory (page-locked when a device is
 // in use), and below them the store, reached through a StepLoader. One cache thread moves steps
-// up by StepPriority: it reads the most urgent missing step through the loader, packs it into
-// one L2 buffer, and (with a device) uploads it through the DeviceLevel; it evicts the resident
-// step needed furthest in the future, never one in use, and only to make room for a step that
-// is needed sooner. With a device a step is served when it is in both levels (kernels read L1,
-// the frame's preparation L2). acquire() waits for its own step only (a condition per step
-// state), never for the queue. When the GPU runs out of memory below the L1 capacity, L1
+// up by StepPriority: it reads the most urgent missing step through the loader into one L2
+// buffer (the HostStep the reader fills), and (with a device) uploads it through the DeviceLevel;
+// it evicts the resident step needed furthest in the future, never one in use, and only to make
+// room for a step that is needed sooner. With a device a step is served when it is in both levels
+// (kernels read L1, the frame's preparation L2). acquire() waits for its own step only (a condition
+// per step state), never for the queue. When the GPU runs out of memory below the L1 capacity, L1
 // shrinks to what it held and the upload is retried after evictions (device_shrinks counts it).
 //
-// Capacities are strict: bytes resident plus bytes reserved for a step being packed or
-// uploaded never exceed a level's capacity. A step whose packed size exceeds a level fails with
+// Capacities are strict: bytes resident plus bytes reserved for a step being
+// uploaded never exceed a level's capacity. A step whose buffer exceeds a level fails with
 // an Error(usage) naming both sizes. A loader that throws fails that step only: every acquire
 // of it rethrows the loader's error (its exit code and message), other steps are unaffected.
 #pragma once
@@ -27,7 +27,6 @@
 #include "core/error.h"
 #include "store/host_step.h"
 #include "stream/device_level.h"
-#include "stream/packed_step.h"
 #include "stream/step_priority.h"
 
 namespace hv {
@@ -43,9 +42,10 @@ struct LoadTimes {
   double reconstruct_s = 0.0;
 };
 
-// Reads step `step` from the store (all of it that the scene needs). Called on the cache
-// thread only. Throws hv::Error when the step cannot be read.
-using StepLoader = std::function<HostStep(int64_t step, LoadTimes& times)>;
+// Reads step `step` from the store (all of it that the scene needs) into its one buffer,
+// page-locked when `page_locked` (the cache has a GPU level). Called on the cache thread only.
+// Throws hv::Error when the step cannot be read.
+using StepLoader = std::function<HostStep(int64_t step, LoadTimes& times, bool page_locked)>;
 
 // What one acquire waited for and what the load that brought its step up cost. The load's
 // times are reported once, by the first acquire of that load; later acquires of the same
@@ -57,7 +57,7 @@ struct StepLoadStats {
   uint64_t bytes_read = 0;
   double read_s = 0.0;
   double decompress_s = 0.0;
-  double reconstruct_s = 0.0;  // the reader's reconstruction plus packing into L2
+  double reconstruct_s = 0.0;  // the reader's reconstruction into the L2 buffer
   double upload_s = 0.0;
   double load_s() const { return read_s + decompress_s + reconstruct_s + upload_s; }
 };
@@ -124,7 +124,7 @@ class StepLease {
   StepLoadStats stats_;
   double time_ = 0.0;
   std::string field_;
-  std::shared_ptr<const PackedStep> host_;
+  std::shared_ptr<const HostStep> host_;
   std::shared_ptr<DeviceUpload> device_;
 };
 

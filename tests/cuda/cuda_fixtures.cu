@@ -1,10 +1,10 @@
 // Test-only GPU launches of shared kernels/ functions, compared with the CPU in test_cuda_*.cpp.
 #include "cuda_fixtures.h"
 
+#include "core/cuda_check.h"
 #include "kernels/camera.h"
 #include "render/cuda/cuda_launch.cuh"
-#include "core/cuda_check.h"
-#include "render/cuda/device_step.h"
+#include "stream/device_step.h"
 
 namespace hv::test {
 
@@ -29,8 +29,9 @@ std::vector<RayClip> gpu_camera_rays(const CameraView& camera, const Box3f& box)
   return host;
 }
 
-std::vector<float> gpu_round_trip_values(const HostStep& host) {
-  DeviceStep step = DeviceStep::upload(host);
+std::vector<float> gpu_round_trip_values(const StepArrays& host, bool packed) {
+  const HostStep packed_host = pack(host, true);  // lives until the copy has finished
+  DeviceStep step = packed ? DeviceStep::upload(packed_host) : DeviceStep::upload(host.view());
   HV_CUDA_CHECK(cudaDeviceSynchronize());
   const StepView view = step.view();
   const int64_t count = static_cast<int64_t>(view.vertex_values.size());

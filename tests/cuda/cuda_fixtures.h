@@ -4,9 +4,9 @@
 #include <cstdint>
 #include <vector>
 
-#include "store/host_step.h"
 #include "core/math.h"
 #include "kernels/camera.h"
+#include "store/host_step.h"
 
 namespace hv::test {
 
@@ -18,6 +18,7 @@ struct RayClip {
 };
 
 std::vector<RayClip> gpu_camera_rays(const CameraView& camera, const Box3f& box);
-std::vector<float> gpu_round_trip_values(const HostStep& host);
+// `packed`: through a page-locked HostStep (one copy), else per array from the view.
+std::vector<float> gpu_round_trip_values(const StepArrays& host, bool packed);
 
 }  // namespace hv::test

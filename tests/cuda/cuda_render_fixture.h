@@ -10,13 +10,13 @@
 #include <vector>
 
 #include "amr/patch_samples.h"
-#include "store/host_step.h"
 #include "kdtree/kd_build.h"
 #include "mesh/connectivity.h"
 #include "mesh/gradients.h"
 #include "mesh/hybrid_step.h"
 #include "mesh/tetrahedralize.h"
 #include "render/renderer.h"
+#include "store/host_step.h"
 
 namespace hv::test {
 
@@ -79,11 +79,11 @@ inline AmrHierarchy two_level_amr(int scale = 1) {
 }
 
 // The step as the renderer sees it.
-inline HostStep render_fixture_step(int scale = 1) {
+inline StepArrays render_fixture_step(int scale = 1) {
   std::vector<NearBodyBlock> blocks = {
       hex_block("a", {0.30, 0.30, 0.30}, {0.60, 0.60, 0.60}, 5 * scale),
       hex_block("b", {0.45, 0.40, 0.35}, {0.75, 0.70, 0.65}, 4 * scale)};
-  HostStep host;
+  StepArrays host;
   host.field = "f";
   for (size_t b = 0; b < blocks.size(); ++b) {
     const TetBlock tb = tetrahedralize(blocks[b]);

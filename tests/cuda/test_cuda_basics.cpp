@@ -7,8 +7,8 @@
 
 #include "cuda_fixtures.h"
 #include "gpu_or_skip.h"
-#include "render/cuda/device_step.h"
 #include "render/gpu.h"
+#include "stream/device_step.h"
 
 using namespace hv;
 using hv::test::have_gpu;
@@ -51,18 +51,22 @@ TEST_CASE("primary rays and box clipping agree on CPU and GPU", "[cuda]") {
 
 TEST_CASE("a step uploads to the GPU and reads back", "[cuda][sanitize]") {
   if (!have_gpu()) return;
-  HostStep host;
+  StepArrays host;
   for (int i = 0; i < 1000; ++i) {
     host.vertices.push_back({static_cast<float>(i), 0, 0});
     host.vertex_values.push_back(0.5f * static_cast<float>(i));
   }
   host.tets.resize(7, Tet{{0, 1, 2, 3}});
   host.kd_nodes.push_back(KdNode{0, KdNode::pack(KdNode::kLeaf, 0), -1});
-  CHECK(DeviceStep::bytes_for(host) >= host.bytes());
-  const auto result = test::gpu_round_trip_values(host);
-  REQUIRE(result.size() == 1000);
-  int wrong = 0;
-  for (int i = 0; i < 1000; ++i)
-    wrong += result[static_cast<size_t>(i)] != 1.5f * static_cast<float>(i) + 7.0f;
-  CHECK(wrong == 0);
+  CHECK(DeviceStep::bytes_for(host.view()) >= host.bytes());
+  // From a view (one copy per array) and from a packed, page-locked HostStep (one copy).
+  for (const bool packed : {false, true}) {
+    INFO("packed: " << packed);
+    const auto result = test::gpu_round_trip_values(host, packed);
+    REQUIRE(result.size() == 1000);
+    int wrong = 0;
+    for (int i = 0; i < 1000; ++i)
+      wrong += result[static_cast<size_t>(i)] != 1.5f * static_cast<float>(i) + 7.0f;
+    CHECK(wrong == 0);
+  }
 }

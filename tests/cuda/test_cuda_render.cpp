@@ -36,7 +36,7 @@ double coverage(const FrameImage& image) {
 
 TEST_CASE("GPU images equal CPU images for every method and AMR storage", "[cuda]") {
   if (!have_gpu()) return;
-  const HostStep host = test::render_fixture_step();
+  const StepArrays host = test::render_fixture_step();
   const CameraView camera = test::fixture_camera(96);
   for (Method method : {Method::multi_pass, Method::single_pass, Method::reference}) {
     const RenderSettings settings = test::fixture_settings(method);
@@ -74,11 +74,13 @@ TEST_CASE("the GPU renders from the step cache's L1 copy", "[cuda][stream]") {
   std::string why;
   auto level = make_cuda_device_level(&why);
   REQUIRE(level != nullptr);
-  StepLoader loader = [](int64_t, LoadTimes&) { return test::render_fixture_step(); };
+  StepLoader loader = [](int64_t, LoadTimes&, bool page_locked) {
+    return pack(test::render_fixture_step(), page_locked);
+  };
   StepCache cache(loader, StepPriority::for_schedule({0}, 1), {}, level.get());
   StepLease lease = cache.acquire_frame(0);
   REQUIRE(lease.on_device());
-  const HostStep host = test::render_fixture_step();
+  const StepArrays host = test::render_fixture_step();
   const CameraView camera = test::fixture_camera(64);
   for (Method method : {Method::multi_pass, Method::single_pass}) {
     const RenderSettings settings = test::fixture_settings(method);
@@ -102,7 +104,7 @@ TEST_CASE("the GPU renders from the step cache's L1 copy", "[cuda][stream]") {
 
 TEST_CASE("a small GPU render for compute-sanitizer", "[cuda][sanitize]") {
   if (!have_gpu()) return;
-  const HostStep host = test::render_fixture_step();
+  const StepArrays host = test::render_fixture_step();
   for (const char* storage : {"linear", "packed"}) {
     Renderer gpu;
     gpu.use_cuda({storage, "per-pass"});

@@ -17,8 +17,8 @@ using hv::test::have_gpu;
 
 namespace {
 
-HostStep numbered_step(int64_t step, size_t count) {
-  HostStep host;
+StepArrays numbered_step(int64_t step, size_t count) {
+  StepArrays host;
   host.step_index = step;
   host.time = static_cast<double>(step);
   host.field = std::string(1, 'p');  // (a one-char literal trips GCC 12's -Wrestrict)
@@ -43,8 +43,8 @@ TEST_CASE("the CUDA level uploads a packed step from page-locked memory", "[cuda
   auto device = make_cuda_device_level(&why);
   REQUIRE(device != nullptr);
   CHECK(device->free_bytes() > 0);
-  const PackedStep packed = pack_step(numbered_step(3, 3000), true);
-  CHECK(packed.buffer.page_locked());
+  const HostStep packed = pack(numbered_step(3, 3000), true);
+  CHECK(packed.buffer().page_locked());
   auto upload = device->upload(packed);
   upload->wait();
   CHECK(upload->bytes() == packed.bytes());
@@ -63,8 +63,10 @@ TEST_CASE("the cache serves device views from L1 within its capacity", "[cuda][s
   if (!have_gpu()) return;
   auto device = make_cuda_device_level();
   REQUIRE(device != nullptr);
-  StepLoader loader = [](int64_t step, LoadTimes&) { return numbered_step(step, 1 << 16); };
-  const uint64_t step_bytes = packed_size(numbered_step(0, 1 << 16));
+  StepLoader loader = [](int64_t step, LoadTimes&, bool page_locked) {
+    return pack(numbered_step(step, 1 << 16), page_locked);
+  };
+  const uint64_t step_bytes = pack(numbered_step(0, 1 << 16)).bytes();
   std::vector<int64_t> schedule;
   for (int repeat = 0; repeat < 3; ++repeat)
     for (int64_t step = 0; step < 8; ++step) schedule.push_back(step);

@@ -12,7 +12,7 @@
 #include "kernels/single_pass.h"
 #include "render/cuda/cuda_backend.h"
 #include "core/cuda_check.h"
-#include "render/cuda/device_step.h"
+#include "stream/device_step.h"
 
 namespace hv {
 

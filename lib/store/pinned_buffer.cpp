@@ -1,9 +1,7 @@
-#include "stream/pinned_memory.h"
+#include "store/pinned_buffer.h"
 
 #include <cstdlib>
-#include <fstream>
 #include <new>
-#include <sstream>
 #include <string>
 #include <utility>
 
@@ -37,8 +35,7 @@ PinnedBuffer::PinnedBuffer(uint64_t bytes, bool page_locked) : size_(bytes) {
   data_ = static_cast<std::byte*>(std::aligned_alloc(kPinnedAlignment, rounded));
   if (data_ == nullptr) {
     size_ = 0;
-    fail(ExitCode::runtime, "out of host memory allocating {} for the host cache",
-         format_bytes(bytes));
+    fail(ExitCode::runtime, "out of host memory allocating {} for a step", format_bytes(bytes));
   }
 }
 
@@ -80,26 +77,6 @@ bool can_page_lock() {
 #else
   return false;
 #endif
-}
-
-uint64_t available_host_memory() {
-  std::ifstream meminfo("/proc/meminfo");
-  std::string line;
-  while (std::getline(meminfo, line)) {
-    std::istringstream fields(line);
-    std::string key;
-    uint64_t kib = 0;
-    if (fields >> key >> kib && key == "MemAvailable:") return kib * 1024;
-  }
-  return 0;
-}
-
-uint64_t default_host_cache_bytes(uint64_t available_bytes) {
-  return available_bytes / 2;
-}
-
-uint64_t default_device_cache_bytes(uint64_t device_free_bytes) {
-  return device_free_bytes / 10 * 7;
 }
 
 }  // namespace hv

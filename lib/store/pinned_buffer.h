@@ -1,7 +1,6 @@
-// Host memory for the L2 cache level. With the CUDA backend in use the buffers are page-locked
-// (cudaHostAlloc), so the copy stream can move them to the device asynchronously at full bus
-// speed; otherwise they are plain aligned allocations. Also: how much memory is free, which is
-// where the cache capacities default from.
+// The host memory of a step (HostStep's buffer). With the CUDA backend in use the buffers are
+// page-locked (cudaHostAlloc), so the copy stream can move them to the device asynchronously at
+// full bus speed; otherwise they are plain aligned allocations.
 #pragma once
 
 #include <cstddef>
@@ -9,7 +8,7 @@
 
 namespace hv {
 
-// Every array of a packed step starts on this boundary: enough for any vector load on the host
+// Every array of a HostStep starts on this boundary: enough for any vector load on the host
 // and for coalesced device reads; the store's sections are 4 KiB aligned, a multiple of it.
 inline constexpr uint64_t kPinnedAlignment = 256;
 
@@ -40,16 +39,5 @@ class PinnedBuffer {
 
 // True when this build can page-lock memory (compiled with the CUDA runtime).
 bool can_page_lock();
-
-// MemAvailable of /proc/meminfo (bytes), or 0 when it cannot be read.
-uint64_t available_host_memory();
-
-// The host cache capacity when --host-cache is not given: half of the available memory, so that
-// the reader's working buffers, the renderer and the rest of the machine keep room.
-uint64_t default_host_cache_bytes(uint64_t available_bytes);
-
-// The GPU cache capacity when --gpu-cache is not given: 70% of the device's free memory (the
-// renderer's images and tables and the CUDA context need the rest).
-uint64_t default_device_cache_bytes(uint64_t device_free_bytes);
 
 }  // namespace hv
