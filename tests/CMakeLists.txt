@@ -37,8 +37,8 @@ if(HV_HAVE_CUDA)
   catch_discover_tests(hv_cuda_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR} TEST_PREFIX "cuda: ")
 endif()
 
-# The import tests write their fixtures with VTK's own writers.
-target_link_libraries(hv_tests PRIVATE ${VTK_LIBRARIES})
+# The import tests write their fixtures with VTK's own writers and the CGNS library.
+target_link_libraries(hv_tests PRIVATE ${VTK_LIBRARIES} ${HV_CGNS_LIB})
 
 # ThreadSanitizer run of the step cache (scripts/test builds it into build-tsan): the cache's
 # core sources and its tests alone, so that the sanitized build stays small and fast.
