@@ -177,6 +177,7 @@ StepProduct preprocess_step(const HybridStep& step, const StepSettings& settings
   parallel_for(0, int64_t(block_count), [&](int64_t b) {
     const std::vector<Vec3d>& points = work[b].tets.points;
     StepBlock& out = product.blocks[b];
+    out.declared_motion = step.blocks[b].motion;
     out.positions.resize(points.size());
     for (size_t i = 0; i < points.size(); ++i) out.positions[i] = Vec3f(points[i]);
     out.position_mode = PositionMode::explicit_positions;
@@ -186,8 +187,29 @@ StepProduct preprocess_step(const HybridStep& step, const StepSettings& settings
       out.position_mode = PositionMode::same;
       return;
     }
+    const double tolerance = rigid_tolerance(points, settings.rigid_relative_tolerance);
+    // A motion the input declares is taken as given (relative to the base's), as long as the
+    // points follow it; otherwise the fit decides, as for any other input.
+    if (out.declared_motion && reference.declared_motion &&
+        out.declared_motion->reference == reference.declared_motion->reference) {
+      const RigidTransform declared =
+          relative_motion(*reference.declared_motion, *out.declared_motion);
+      std::vector<Vec3f> moved = apply_rigid(declared, reference.positions);
+      double residual = 0;
+      for (size_t i = 0; i < points.size(); ++i)
+        residual = std::max(residual, length(Vec3d(moved[i]) - points[i]));
+      if (residual <= tolerance) {
+        out.positions = std::move(moved);
+        out.position_mode = PositionMode::rigid;
+        out.transform = declared;
+        out.rigid_residual = residual;
+        return;
+      }
+      spdlog::debug("{}: block '{}' is {} from its declared motion; fitting one instead", where,
+                    out.name, residual);
+    }
     const RigidFit fit = fit_rigid(reference.positions, points);
-    if (fit.residual <= rigid_tolerance(points, settings.rigid_relative_tolerance)) {
+    if (fit.residual <= tolerance) {
       out.positions = apply_rigid(fit.transform, reference.positions);
       out.position_mode = PositionMode::rigid;
       out.transform = fit.transform;

@@ -205,6 +205,25 @@ std::vector<Vec3f> apply_rigid(const RigidTransform& t, const std::vector<Vec3f>
   return out;
 }
 
+RigidTransform relative_motion(const DeclaredMotion& base, const DeclaredMotion& step) {
+  // p_step = Rs r + ts and p_base = Rb r + tb give p_step = Rs Rb^T (p_base - tb) + ts.
+  RigidTransform out;
+  const auto& rs = step.rotation;
+  const auto& rb = base.rotation;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      double sum = 0;
+      for (int k = 0; k < 3; ++k) sum += rs[3 * i + k] * rb[3 * j + k];
+      out.rotation[3 * i + j] = sum;
+    }
+  for (int i = 0; i < 3; ++i) {
+    double rotated = 0;
+    for (int k = 0; k < 3; ++k) rotated += out.rotation[3 * i + k] * base.translation[k];
+    out.translation[i] = step.translation[i] - rotated;
+  }
+  return out;
+}
+
 RigidFit fit_rigid(const std::vector<Vec3f>& base, const std::vector<Vec3d>& target) {
   HV_CHECK(base.size() == target.size());
   RigidFit fit;

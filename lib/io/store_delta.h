@@ -23,6 +23,10 @@ namespace hv {
 
 std::vector<Vec3f> apply_rigid(const RigidTransform& transform, const std::vector<Vec3f>& base);
 
+// The motion from the base's coordinates to the step's when both are declared motions of the
+// same reference coordinates: step * inverse(base).
+RigidTransform relative_motion(const DeclaredMotion& base, const DeclaredMotion& step);
+
 struct RigidFit {
   RigidTransform transform;
   double residual = 0.0;  // max |R b + t - p| over the points

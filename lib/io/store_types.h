@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,7 @@
 #include "core/math.h"
 #include "kdtree/kd_build.h"
 #include "kernels/step_view.h"
+#include "mesh/hybrid_step.h"
 
 namespace hv {
 
@@ -45,6 +47,9 @@ struct StepBlock {
   PositionMode position_mode = PositionMode::explicit_positions;
   RigidTransform transform;     // valid when position_mode is rigid
   double rigid_residual = 0.0;  // max distance of the fit to the source positions
+  // The motion the input declared for the block (preprocessing only; not stored): a later
+  // step's transform is its declared motion relative to the base's.
+  std::optional<DeclaredMotion> declared_motion;
 };
 
 struct StepVariable {

@@ -9,6 +9,7 @@
 #include <array>
 #include <cstdint>
 #include <initializer_list>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -34,13 +35,24 @@ struct DataArray {
 
 const DataArray* find_array(const std::vector<DataArray>& arrays, const std::string& name);
 
+// A rigid motion the input declares for a block (CGNS RigidGridMotion): the block's points are
+// rotation * r + translation of its reference coordinates r, which `reference` names (two
+// steps with the same name move the same coordinates). The preprocessor stores such a block's
+// motion relative to step 0 as declared instead of fitting one to the points.
+struct DeclaredMotion {
+  std::array<double, 9> rotation{1, 0, 0, 0, 1, 0, 0, 0, 1};  // row-major
+  std::array<double, 3> translation{0, 0, 0};
+  std::string reference;
+};
+
 struct NearBodyBlock {
   std::string name;
   std::vector<Vec3d> points;
   std::vector<uint8_t> cell_types;    // VTK type ids
   std::vector<int64_t> cell_offsets;  // cell c uses connectivity[offsets[c] .. offsets[c+1])
   std::vector<int32_t> connectivity;
-  std::vector<DataArray> arrays;  // point and cell arrays
+  std::vector<DataArray> arrays;         // point and cell arrays
+  std::optional<DeclaredMotion> motion;  // when the input declares how the block moved
 
   NearBodyBlock() : cell_offsets{0} {}
   uint64_t cell_count() const { return cell_types.size(); }
