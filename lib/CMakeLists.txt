@@ -1,5 +1,5 @@
 # One static library per directory; the dependency chain runs
-# core <- mesh <- amr <- kdtree <- io <- stream <- render <- apps.
+# core <- mesh <- amr <- kdtree <- io <- stream <- render <- apps (io <- import <- synth).
 
 hv_library(hv_core core
   PUBLIC hv_kernels spdlog::spdlog fmt::fmt TBB::tbb CLI11::CLI11 Threads::Threads)
@@ -16,6 +16,15 @@ if(TARGET hv_io AND NOT "${HV_XXHASH_INCLUDE}" STREQUAL "/usr/include")
   target_include_directories(hv_io PRIVATE ${HV_XXHASH_INCLUDE})
 endif()
 
+# Readers of what solvers write besides VTK XML: CGNS through Debian's libcgns 3.4 (on serial
+# HDF5), AMReX plotfiles directly, and their pairing into one series.
+find_path(HV_CGNS_INCLUDE cgnslib.h REQUIRED)
+find_library(HV_CGNS_LIB cgns REQUIRED)
+hv_library(hv_import import PUBLIC hv_io PRIVATE ${HV_CGNS_LIB})
+if(TARGET hv_import AND NOT "${HV_CGNS_INCLUDE}" STREQUAL "/usr/include")
+  target_include_directories(hv_import PRIVATE ${HV_CGNS_INCLUDE})
+endif()
+
 hv_library(hv_stream stream PUBLIC hv_io)
 if(HV_HAVE_CUDA AND TARGET hv_stream)
   # The host cache level page-locks its buffers with cudaHostAlloc when CUDA is built.
@@ -23,8 +32,9 @@ if(HV_HAVE_CUDA AND TARGET hv_stream)
   target_link_libraries(hv_stream PRIVATE CUDA::cudart)
 endif()
 
-# hv-synth's synthetic datasets, written through VTK's XML writers.
-hv_library(hv_synth synth PUBLIC hv_io PRIVATE ${VTK_LIBRARIES})
+# hv-synth's synthetic datasets, written through VTK's XML writers (or the CGNS library and
+# plotfiles, --format cgns).
+hv_library(hv_synth synth PUBLIC hv_io hv_import PRIVATE ${VTK_LIBRARIES} ${HV_CGNS_LIB})
 
 set(_render_deps hv_stream tomlplusplus::tomlplusplus)
 if(HV_HAVE_CUDA)

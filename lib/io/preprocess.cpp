@@ -16,7 +16,12 @@ namespace fs = std::filesystem;
 
 std::vector<PreprocessVariable> select_variables(const Series& series,
                                                  const ImportOptions& options) {
-  const std::vector<FieldInfo> infos = list_fields(series, 0);
+  return select_variables(list_fields(series, 0), series.path, options);
+}
+
+std::vector<PreprocessVariable> select_variables(const std::vector<FieldInfo>& infos,
+                                                 const std::string& source,
+                                                 const ImportOptions& options) {
   std::vector<PreprocessVariable> variables;
   auto add = [&](const std::string& name, const FieldInfo& info) {
     auto it = std::find_if(variables.begin(), variables.end(),
@@ -60,24 +65,23 @@ std::vector<PreprocessVariable> select_variables(const Series& series,
                    (info.components == 1 ? "" : fmt::format(" ({} components)", info.components));
         }
         fail(ExitCode::usage, "--fields: '{}' is not a scalar field of {} (it has: {})", field,
-             series.path, names);
+             source, names);
       }
     }
   } else {
     for (const FieldInfo& info : infos) {
-      if (info.components == 1) add(info.name, info);
+      if (info.components == 1 && !info.blanking) add(info.name, info);
     }
   }
   for (const std::string& m : options.magnitudes) {
     const bool listed = std::any_of(variables.begin(), variables.end(),
                                     [&](const auto& v) { return v.name == m + suffix; });
     if (!listed && options.fields.empty() && !find_all(m, true)) {
-      fail(ExitCode::usage, "--magnitudes: '{}' is not a vector field of {}", m, series.path);
+      fail(ExitCode::usage, "--magnitudes: '{}' is not a vector field of {}", m, source);
     }
   }
   if (variables.empty()) {
-    fail(ExitCode::invalid_input, "{}: no scalar field to preprocess (see --magnitudes)",
-         series.path);
+    fail(ExitCode::invalid_input, "{}: no scalar field to preprocess (see --magnitudes)", source);
   }
   return variables;
 }

@@ -90,6 +90,11 @@ struct PreprocessReport {
 // magnitudes), or exactly `fields` when given (Error(usage) naming one that does not exist).
 std::vector<PreprocessVariable> select_variables(const Series& series,
                                                  const ImportOptions& options);
+// The same over the fields of any source (`source` names it in messages): blanking fields
+// only when `fields` names them.
+std::vector<PreprocessVariable> select_variables(const std::vector<FieldInfo>& infos,
+                                                 const std::string& source,
+                                                 const ImportOptions& options);
 
 // Steps to preprocess, wherever they come from: the VTK series (preprocess_series) or a
 // generator in memory (benchmarks on machines without VTK).

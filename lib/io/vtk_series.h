@@ -67,6 +67,7 @@ struct FieldInfo {
   int components = 1;
   bool near_body = false;  // present in the near-body blocks
   bool amr = false;        // present in the AMR patches
+  bool blanking = false;   // overset blanking (CGNS IBLANK): listed, stored only when asked for
 };
 
 // The arrays of a step, from the files' XML headers only (no heavy data is read).
