@@ -10,6 +10,7 @@
 #include "core/cli.h"
 #include "core/error.h"
 #include "core/parse.h"
+#include "import/paired_series.h"
 #include "io/preprocess.h"
 #include "io/vtk_series.h"
 
@@ -29,12 +30,12 @@ std::vector<std::string> split_list(const std::string& text) {
   return items;
 }
 
-int list_fields_of(const std::string& series_path) {
-  const hv::Series series = hv::open_series(series_path);
+int list_fields_of(const std::vector<hv::FieldInfo>& fields) {
   std::printf("%-32s %-6s %-10s %s\n", "field", "data", "components", "where");
-  for (const hv::FieldInfo& f : hv::list_fields(series, 0)) {
+  for (const hv::FieldInfo& f : fields) {
     std::string where = f.near_body ? "near-body" : "";
     if (f.amr) where += where.empty() ? "amr" : ", amr";
+    if (f.blanking) where += " (blanking)";
     std::printf("%-32s %-6s %-10d %s\n", f.name.c_str(), hv::association_name(f.association),
                 f.components, where.c_str());
   }
@@ -47,11 +48,19 @@ int main(int argc, char** argv) {
   CLI::App app{"Preprocess a hybrid-grid time series into a chunked store", "hv-preprocess"};
   hv::CommonOptions common;
   hv::add_common_options(app, common);
-  std::string series_path, output, steps, fields, magnitudes, compress = "none";
+  std::string series_path, output, steps, fields, magnitudes, compress = "none", pair = "time";
+  std::vector<std::string> offbody;
   bool resume = false, force = false, list = false, skip_unsupported = false, no_gradients = false;
   int kd_leaf_cells = 16, in_flight = 0;
   // Checked in the body, so that CLI11 reports an unknown flag before a missing positional.
-  app.add_option("series", series_path, "The series (.pvd)");
+  app.add_option("series", series_path,
+                 "The series: a .pvd, or a CGNS file (.cgns) of near-body steps");
+  app.add_option("--offbody", offbody,
+                 "Off-body steps paired with the series: AMReX plotfile directories or a glob of "
+                 "them ('plt*'), or one .pvd of .vthb files");
+  app.add_option("--pair", pair, "How --offbody steps pair with the series' steps")
+      ->check(CLI::IsMember({"time", "index"}))
+      ->capture_default_str();
   app.add_option("-o,--output", output, "The store directory to write (e.g. run.hvs)");
   app.add_option("--steps", steps, "Source steps to store, e.g. 0-263:1 (default: all)");
   app.add_option("--fields", fields, "Comma-separated scalar fields (default: all scalars)");
@@ -72,8 +81,15 @@ int main(int argc, char** argv) {
   app.add_flag("--skip-unsupported-cells", skip_unsupported,
                "Drop cells of unsupported types instead of rejecting the input");
   return hv::run_app(app, common, argc, argv, [&]() -> int {
-    if (series_path.empty()) hv::fail(hv::ExitCode::usage, "the series (.pvd) is required");
-    if (list) return list_fields_of(series_path);
+    if (series_path.empty())
+      hv::fail(hv::ExitCode::usage, "the series (.pvd or .cgns) is required");
+    // A .pvd alone is read as it always was; anything else through the paired reader.
+    const bool paired = !offbody.empty() || hv::is_cgns_path(series_path);
+    hv::InputSpec spec{series_path, offbody,
+                       pair == "index" ? hv::PairBy::index : hv::PairBy::time};
+    if (list)
+      return list_fields_of(paired ? hv::list_paired_fields(hv::open_paired_series(spec))
+                                   : hv::list_fields(hv::open_series(series_path), 0));
     if (output.empty())
       hv::fail(hv::ExitCode::usage, "-o/--output: the store directory is required");
     hv::PreprocessOptions options;
@@ -97,7 +113,10 @@ int main(int argc, char** argv) {
         if (written >= limit) std::raise(SIGKILL);
       };
     }
-    hv::preprocess_series(options);
+    if (paired)
+      hv::preprocess_paired(spec, options);
+    else
+      hv::preprocess_series(options);
     return 0;
   });
 }
