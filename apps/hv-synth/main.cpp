@@ -11,7 +11,7 @@ int main(int argc, char** argv) {
   CLI::App app{"Write a synthetic hybrid-grid time series (a rotating turbine)", "hv-synth"};
   hv::CommonOptions common;
   hv::add_common_options(app, common);
-  std::string case_name = "turbine", size = "tiny";
+  std::string case_name = "turbine", size = "tiny", format = "vtk";
   hv::SynthOptions options;
   app.add_option("--case", case_name, "Dataset to synthesize")
       ->check(CLI::IsMember({"turbine"}))
@@ -29,9 +29,15 @@ int main(int argc, char** argv) {
                  "Relative difference between near- and off-body values (0: identical)")
       ->check(CLI::Range(0.0, 0.99))
       ->capture_default_str();
+  app.add_option("--format", format,
+                 "vtk: series.pvd of .vtu blocks and .vthb AMR; cgns: near_body.cgns with AMReX "
+                 "plotfiles plt<NNNNN> of the AMR")
+      ->check(CLI::IsMember({"vtk", "cgns"}))
+      ->capture_default_str();
   app.add_flag("--force", options.force, "Write into a non-empty output directory");
   return hv::run_app(app, common, argc, argv, [&]() -> int {
     options.size = hv::parse_synth_size(size);
+    options.format = format == "cgns" ? hv::SynthFormat::cgns : hv::SynthFormat::vtk;
     options.progress = common.progress_mode();
     const hv::SynthReport report = hv::write_turbine_series(options);
     if (!common.quiet) std::fputs(report.table.c_str(), stdout);

@@ -173,7 +173,7 @@ std::vector<RotorBlock> build_rotor_blocks(const RotorMeshOptions& options) {
 }
 
 NearBodyBlock place_rotor_block(const RotorBlock& reference, const TurbineField& field, double time,
-                                uint64_t* blanked) {
+                                uint64_t* blanked, std::vector<uint8_t>* holes) {
   const RotorGeometry& g = field.rotor();
   const double angle = g.omega * time;
   const NearBodyBlock& source = reference.block;
@@ -189,6 +189,7 @@ NearBodyBlock place_rotor_block(const RotorBlock& reference, const TurbineField&
       4096);
   // Hole cutting by the tower, a vertical cylinder below the nacelle that stays still.
   uint64_t removed = 0;
+  if (holes != nullptr) holes->assign(source.cell_count(), 0);
   block.cell_types.reserve(source.cell_types.size());
   block.connectivity.reserve(source.connectivity.size());
   block.cell_offsets.reserve(source.cell_offsets.size());
@@ -198,7 +199,8 @@ NearBodyBlock place_rotor_block(const RotorBlock& reference, const TurbineField&
     if (centre.y < -0.5 * g.hub_radius &&
         centre.x * centre.x + dz * dz < g.tower_radius * g.tower_radius) {
       ++removed;
-      continue;
+      if (holes == nullptr) continue;
+      (*holes)[c] = 1;
     }
     block.add_cell(source.cell_types[c], source.cell_nodes(c), source.cell_size(c));
   }

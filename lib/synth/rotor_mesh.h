@@ -47,9 +47,10 @@ std::vector<RotorBlock> build_rotor_blocks(const RotorMeshOptions& options);
 
 // The block at `time`: points rotated by the rotor angle, cells inside the tower removed
 // (their count added to *blanked), point arrays velocity, vorticity_magnitude and pressure
-// sampled from the near-body view of `field`.
+// sampled from the near-body view of `field`. With `holes`, every cell is kept and (*holes)[c]
+// is 1 for those the tower cuts (a format that blanks instead of removing, CGNS's IBLANK).
 NearBodyBlock place_rotor_block(const RotorBlock& reference, const TurbineField& field, double time,
-                                uint64_t* blanked);
+                                uint64_t* blanked, std::vector<uint8_t>* holes = nullptr);
 
 // Rotation of the rotor frame by angle about +z.
 Vec3d rotate_about_z(const Vec3d& p, double angle);

@@ -69,13 +69,16 @@ TurbineGenerator::TurbineGenerator(const TurbineCase& turbine, uint64_t seed, do
       field_(turbine.mesh.rotor, seed, seam_mismatch),
       blocks_(build_rotor_blocks(turbine.mesh)) {}
 
-HybridStep TurbineGenerator::make_step(int step, uint64_t* blanked) const {
+HybridStep TurbineGenerator::make_step(int step, uint64_t* blanked,
+                                       std::vector<std::vector<uint8_t>>* holes) const {
   HybridStep out;
   out.index = step;
   out.time = time_of(step);
   uint64_t removed = 0;
-  for (const RotorBlock& block : blocks_)
-    out.blocks.push_back(place_rotor_block(block, field_, out.time, &removed));
+  if (holes != nullptr) holes->assign(blocks_.size(), {});
+  for (size_t b = 0; b < blocks_.size(); ++b)
+    out.blocks.push_back(place_rotor_block(blocks_[b], field_, out.time, &removed,
+                                           holes != nullptr ? &(*holes)[b] : nullptr));
   out.amr = build_amr(case_.amr, field_, out.time);
   if (blanked != nullptr) *blanked = removed;
   require_valid(out, fmt::format("hv-synth step {}", step));

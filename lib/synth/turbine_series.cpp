@@ -3,10 +3,13 @@
 #include <chrono>
 #include <filesystem>
 #include <map>
+#include <memory>
 
 #include <spdlog/spdlog.h>
 
 #include "core/error.h"
+#include "synth/cgns_writer.h"
+#include "synth/plotfile_writer.h"
 #include "synth/synth_writer.h"
 
 namespace fs = std::filesystem;
@@ -100,8 +103,13 @@ SynthReport write_turbine_series(const SynthOptions& options) {
   spdlog::debug("hv-synth: built the near-body blocks in {:.2f} s", seconds_since(setup_start));
 
   SynthReport report;
-  report.pvd_path = (dir / "series.pvd").string();
+  const bool cgns = options.format == SynthFormat::cgns;
+  report.pvd_path = (dir / (cgns ? "near_body.cgns" : "series.pvd")).string();
+  report.command = cgns ? fmt::format("hv-preprocess {} --offbody '{}' -o run.hvs", report.pvd_path,
+                                      (dir / "plt*").string())
+                        : fmt::format("hv-preprocess {} -o run.hvs", report.pvd_path);
   std::vector<PvdDataSet> entries;
+  std::unique_ptr<CgnsSeriesWriter> cgns_writer;
   Progress progress("hv-synth", static_cast<uint64_t>(options.steps), options.progress);
   std::string first_table;
   for (int s = 0; s < options.steps; ++s) {
@@ -109,10 +117,12 @@ SynthReport write_turbine_series(const SynthOptions& options) {
     r.step = s;
     const auto start = std::chrono::steady_clock::now();
     uint64_t blanked = 0;
-    const HybridStep step = generator.make_step(s, &blanked);
+    std::vector<std::vector<uint8_t>> holes;
+    const HybridStep step = generator.make_step(s, &blanked, cgns ? &holes : nullptr);
     r.time = step.time;
     r.blanked_cells = blanked;
     for (const NearBodyBlock& b : step.blocks) r.near_body_cells += b.cell_count();
+    if (cgns) r.near_body_cells -= blanked;  // the CGNS blocks keep their hole cells, blanked
     r.amr_patches = step.amr.patches.size();
     r.amr_cells = step.amr.cell_count();
     r.amr_levels = step.amr.level_count();
@@ -121,6 +131,35 @@ SynthReport write_turbine_series(const SynthOptions& options) {
 
     // Stage, then rename into place: a reader never sees half a step.
     const auto write_start = std::chrono::steady_clock::now();
+    auto move_into_place = [&](const std::string& name) {
+      std::error_code move_ec;
+      fs::remove_all(dir / name, move_ec);
+      fs::rename(staging / name, dir / name, move_ec);
+      if (move_ec)
+        fail(ExitCode::runtime, "{}: cannot move into place: {}", (dir / name).string(),
+             move_ec.message());
+    };
+    if (cgns) {
+      // The mesh once (step 0 is the rotor at angle 0, the reference), then each step's motion,
+      // fields and blanking; one plotfile per step.
+      if (s == 0) {
+        HV_CHECK(step.time == 0.0);
+        cgns_writer =
+            std::make_unique<CgnsSeriesWriter>((staging / "near_body.cgns").string(), step.blocks);
+      }
+      std::vector<CgnsSeriesWriter::BlockStep> block_steps;
+      for (size_t b = 0; b < step.blocks.size(); ++b)
+        block_steps.push_back(
+            {{0.0, 0.0, turbine.mesh.rotor.omega * step.time}, &step.blocks[b].arrays, &holes[b]});
+      cgns_writer->add_step(step.time, block_steps);
+      const std::string plotfile = fmt::format("plt{:05d}", s);
+      r.bytes += write_plotfile(step.amr, step.time, s, (staging / plotfile).string());
+      move_into_place(plotfile);
+      r.write_seconds = seconds_since(write_start);
+      report.steps.push_back(r);
+      progress.advance();
+      continue;
+    }
     std::vector<std::string> names;
     int part = 0;
     for (const NearBodyBlock& b : step.blocks) {
@@ -132,14 +171,6 @@ SynthReport write_turbine_series(const SynthOptions& options) {
     const std::string amr_name = fmt::format("amr_{:04d}", s);
     r.bytes += write_amr_vthb(step.amr, (staging / (amr_name + ".vthb")).string());
     entries.push_back({step.time, part, amr_name + ".vthb", "amr"});
-    auto move_into_place = [&](const std::string& name) {
-      std::error_code move_ec;
-      fs::remove_all(dir / name, move_ec);
-      fs::rename(staging / name, dir / name, move_ec);
-      if (move_ec)
-        fail(ExitCode::runtime, "{}: cannot move into place: {}", (dir / name).string(),
-             move_ec.message());
-    };
     move_into_place(amr_name);  // the patches before the index that names them
     move_into_place(amr_name + ".vthb");
     for (const std::string& name : names) move_into_place(name);
@@ -147,7 +178,16 @@ SynthReport write_turbine_series(const SynthOptions& options) {
     report.steps.push_back(r);
     progress.advance();
   }
-  write_pvd(report.pvd_path, entries);
+  if (cgns) {
+    const uint64_t cgns_bytes = cgns_writer->finish();
+    if (!report.steps.empty()) report.steps.back().bytes += cgns_bytes;  // counted once, at the end
+    std::error_code move_ec;
+    fs::rename(staging / "near_body.cgns", report.pvd_path, move_ec);
+    if (move_ec)
+      fail(ExitCode::runtime, "{}: cannot move into place: {}", report.pvd_path, move_ec.message());
+  } else {
+    write_pvd(report.pvd_path, entries);
+  }
   progress.finish();
   fs::remove_all(staging, ec);
 
@@ -166,10 +206,12 @@ SynthReport write_turbine_series(const SynthOptions& options) {
                      r.step, r.time, r.near_body_cells, r.blanked_cells, r.amr_patches, r.amr_cells,
                      r.amr_levels, human_bytes(r.bytes), r.generate_seconds, r.write_seconds);
   }
-  uint64_t files = 1;  // the .pvd
+  uint64_t files = 1;  // the .pvd or the CGNS file
   for (const SynthStepReport& r : report.steps)
-    files += static_cast<uint64_t>(turbine.mesh.rotor.blade_count) + 2 + r.amr_patches;
+    files += cgns ? 1 + 2 * static_cast<uint64_t>(r.amr_levels)
+                  : static_cast<uint64_t>(turbine.mesh.rotor.blade_count) + 2 + r.amr_patches;
   t += fmt::format("  total {} in {} files\n", human_bytes(total_bytes), files);
+  t += fmt::format("  preprocess with: {}\n", report.command);
   return report;
 }
 

@@ -37,8 +37,10 @@ class TurbineGenerator {
   TurbineGenerator(const TurbineCase& turbine, uint64_t seed, double seam_mismatch);
 
   double time_of(int step) const { return step * case_.time_step; }
-  // Step `step` in memory, valid (require_valid); *blanked gets the cells removed.
-  HybridStep make_step(int step, uint64_t* blanked = nullptr) const;
+  // Step `step` in memory, valid (require_valid); *blanked gets the cells removed. With
+  // `holes`, no cell is removed and (*holes)[b][c] marks those of block b the tower cuts.
+  HybridStep make_step(int step, uint64_t* blanked = nullptr,
+                       std::vector<std::vector<uint8_t>>* holes = nullptr) const;
 
   const TurbineCase& turbine() const { return case_; }
 
@@ -48,8 +50,12 @@ class TurbineGenerator {
   std::vector<RotorBlock> blocks_;
 };
 
+// What hv-synth writes: VTK XML (series.pvd) or CGNS near-body steps with AMReX plotfiles.
+enum class SynthFormat { vtk, cgns };
+
 struct SynthOptions {
   std::string output_dir;
+  SynthFormat format = SynthFormat::vtk;
   SynthSize size = SynthSize::tiny;
   int steps = 8;
   uint64_t seed = 1;
@@ -72,14 +78,17 @@ struct SynthStepReport {
 };
 
 struct SynthReport {
-  std::string pvd_path;
+  std::string pvd_path;  // the .pvd (vtk), or the CGNS file (cgns)
+  std::string command;   // how hv-preprocess reads what was written
   std::vector<SynthStepReport> steps;
   std::string table;  // what was written, for the terminal
 };
 
-// Writes DIR/series.pvd and every step's files. A non-empty DIR needs `force` (Error(usage)
-// otherwise). Each step goes to a staging directory first and is renamed into place; the .pvd
-// is written last.
+// Writes DIR/series.pvd and every step's files, or (format cgns) DIR/near_body.cgns (one zone
+// per block, the mesh once, per step a RigidGridMotion, the vertex FlowSolution and a
+// cell-centred IBLANK marking the tower's hole cells) and DIR/plt<NNNNN> plotfiles of the AMR.
+// A non-empty DIR needs `force` (Error(usage) otherwise). Each step goes to a staging
+// directory first and is renamed into place; the .pvd (the CGNS file) is written last.
 SynthReport write_turbine_series(const SynthOptions& options);
 
 // The tables of a step: cells per type and block, patches and cells per level.
