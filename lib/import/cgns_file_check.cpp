@@ -1,5 +1,8 @@
 #include "import/cgns_file_check.h"
 
+#include <cgns_io.h>
+#include <cgnslib.h>
+
 #include <array>
 #include <cstdint>
 #include <cstring>
@@ -90,6 +93,145 @@ void check_cgns_file(const std::string& path) {
     return;
   fail(ExitCode::invalid_input,
        "{}: not a CGNS file (neither the HDF5 signature nor an ADF header is there)", path);
+}
+
+namespace {
+
+struct Node {
+  double id = 0;
+  std::string name, label, path;
+};
+
+class TreeScan {
+ public:
+  explicit TreeScan(const std::string& path) : path_(path) {
+    if (cgio_open_file(path.c_str(), CGIO_MODE_READ, CGIO_FILE_NONE, &cgio_) != CG_OK)
+      fail(ExitCode::invalid_input, "{}: the CGNS library cannot open the file", path);
+  }
+  ~TreeScan() { cgio_close_file(cgio_); }
+
+  Node root() {
+    Node n;
+    if (cgio_get_root_id(cgio_, &n.id) != CG_OK) bad("/", "cannot read the root node");
+    return n;
+  }
+  std::vector<Node> children(const Node& parent) {
+    int count = 0;
+    if (cgio_number_children(cgio_, parent.id, &count) != CG_OK || count < 0)
+      bad(parent.path, "cannot list the node's children");
+    std::vector<double> ids(static_cast<size_t>(count));
+    int got = 0;
+    if (count > 0 && cgio_children_ids(cgio_, parent.id, 1, count, &got, ids.data()) != CG_OK)
+      bad(parent.path, "cannot list the node's children");
+    std::vector<Node> out;
+    for (int i = 0; i < got; ++i) {
+      Node n;
+      n.id = ids[static_cast<size_t>(i)];
+      char name[CGIO_MAX_NAME_LENGTH + 1] = {}, label[CGIO_MAX_LABEL_LENGTH + 1] = {};
+      if (cgio_get_name(cgio_, n.id, name) != CG_OK || cgio_get_label(cgio_, n.id, label) != CG_OK)
+        bad(parent.path, "cannot read a child's name");
+      n.name = name;
+      n.label = label;
+      n.path = parent.path + "/" + n.name;
+      out.push_back(n);
+    }
+    return out;
+  }
+  int64_t element_count(const Node& n) {
+    int rank = 0;
+    cgsize_t dims[CGIO_MAX_DIMENSIONS] = {};
+    if (cgio_get_dimensions(cgio_, n.id, &rank, dims) != CG_OK || rank < 0 ||
+        rank > CGIO_MAX_DIMENSIONS)
+      bad(n.path, "cannot read the node's dimensions");
+    int64_t count = rank == 0 ? 0 : 1;
+    for (int d = 0; d < rank; ++d) count *= dims[d];
+    return count;
+  }
+  std::string text(const Node& n) {
+    const int64_t count = element_count(n);
+    if (count < 0 || count > 256) return {};
+    std::string out(static_cast<size_t>(count), '\0');
+    if (count > 0 && cgio_read_all_data_type(cgio_, n.id, "C1", out.data()) != CG_OK) return {};
+    return std::string(out.c_str());
+  }
+  // The zone's vertex and cell counts from its size array ([index dimension, 3], I4 or I8).
+  std::pair<int64_t, int64_t> zone_counts(const Node& zone) {
+    int rank = 0;
+    cgsize_t dims[CGIO_MAX_DIMENSIONS] = {};
+    if (cgio_get_dimensions(cgio_, zone.id, &rank, dims) != CG_OK || rank != 2 || dims[1] != 3 ||
+        dims[0] < 1 || dims[0] > 3)
+      bad(zone.path, "the zone's size is not an [index dimension, 3] array");
+    std::vector<int64_t> size(static_cast<size_t>(dims[0] * 3));
+    if (cgio_read_all_data_type(cgio_, zone.id, "I8", size.data()) != CG_OK)
+      bad(zone.path, "cannot read the zone's size");
+    int64_t vertices = 1, cells = 1;
+    for (int64_t d = 0; d < dims[0]; ++d) {
+      vertices *= size[static_cast<size_t>(d)];
+      cells *= size[static_cast<size_t>(dims[0] + d)];
+    }
+    return {vertices, cells};
+  }
+  int64_t integer(const Node& n) {
+    if (element_count(n) != 1) bad(n.path, "is not a single integer");
+    int value = 0;
+    if (cgio_read_all_data_type(cgio_, n.id, "I4", &value) != CG_OK)
+      bad(n.path, "cannot read the value");
+    return value;
+  }
+  [[noreturn]] void bad(const std::string& node, const std::string& what) const {
+    fail(ExitCode::invalid_input, "{}: {}: {}", path_, node.empty() ? "/" : node, what);
+  }
+
+ private:
+  std::string path_;
+  int cgio_ = -1;
+};
+
+}  // namespace
+
+void scan_cgns_tree(const std::string& path) {
+  TreeScan scan(path);
+  for (const Node& base : scan.children(scan.root())) {
+    if (base.label != "CGNSBase_t") continue;
+    for (const Node& node : scan.children(base)) {
+      if (node.label == "BaseIterativeData_t") {
+        const int64_t steps = scan.integer(node);
+        for (const Node& array : scan.children(node))
+          if ((array.name == "TimeValues" || array.name == "IterationValues") &&
+              scan.element_count(array) != steps)
+            scan.bad(array.path,
+                     fmt::format("holds {} values where {} are needed (NumberOfSteps of {}; "
+                                 "counts disagree)",
+                                 scan.element_count(array), steps, node.path));
+      }
+      if (node.label != "Zone_t") continue;
+      const auto [vertices, cells] = scan.zone_counts(node);
+      for (const Node& part : scan.children(node)) {
+        if (part.label != "FlowSolution_t" && part.label != "GridCoordinates_t") continue;
+        const std::vector<Node> children = scan.children(part);
+        bool cell_centred = false, rind = false;
+        for (const Node& child : children) {
+          rind = rind || child.label == "Rind_t" || child.label == "IndexArray_t" ||
+                 child.label == "IndexRange_t";  // rind planes or a point set: sized otherwise
+          if (child.label != "GridLocation_t") continue;
+          const std::string location = scan.text(child);
+          if (location != "Vertex" && location != "CellCenter")
+            scan.bad(part.path,
+                     fmt::format("GridLocation {}: hv reads Vertex and CellCenter solutions",
+                                 location.empty() ? "(unreadable)" : location));
+          cell_centred = location == "CellCenter";
+        }
+        if (rind) continue;
+        const int64_t expected = cell_centred ? cells : vertices;
+        for (const Node& array : children)
+          if (array.label == "DataArray_t" && scan.element_count(array) != expected)
+            scan.bad(array.path,
+                     fmt::format("holds {} values but the zone has {} {} (counts disagree)",
+                                 scan.element_count(array), expected,
+                                 cell_centred ? "cells" : "vertices"));
+      }
+    }
+  }
 }
 
 }  // namespace hv

@@ -10,4 +10,10 @@ namespace hv {
 
 void check_cgns_file(const std::string& path);
 
+// A walk over the node tree (the library's node-level interface, which reads node headers
+// only) for what would make the library's own open fail with a message that names no node:
+// BaseIterativeData arrays whose length is not NumberOfSteps, solutions at a GridLocation hv
+// does not read. Throws Error(invalid_input) naming the file and the node path.
+void scan_cgns_tree(const std::string& path);
+
 }  // namespace hv

@@ -32,7 +32,7 @@ struct ArrayEntry {
 };
 std::map<std::string, ArrayEntry> arrays_here(const std::string& file, const std::string& node) {
   int count = 0;
-  if (cg_narrays(&count) != CG_OK) cgns_fail(file, node, "cannot list the data arrays");
+  if (cg_narrays(&count) != CG_OK) cgns_library_fail(file, node, "cannot list the data arrays");
   std::map<std::string, ArrayEntry> out;
   for (int a = 1; a <= count; ++a) {
     char name[33] = {};
@@ -41,7 +41,7 @@ std::map<std::string, ArrayEntry> arrays_here(const std::string& file, const std
     int rank = 0;
     cgsize_t dims[12] = {};
     if (cg_array_info(a, name, &entry.type, &rank, dims) != CG_OK)
-      cgns_fail(file, node, fmt::format("cannot read data array {}", a));
+      cgns_library_fail(file, node, fmt::format("cannot read data array {}", a));
     if (rank < 0 || rank > 12)
       cgns_fail(file, node, fmt::format("array '{}' has rank {}", name, rank));
     for (int d = 0; d < rank; ++d) entry.dims.push_back(dims[d]);
@@ -64,7 +64,7 @@ std::vector<double> read_real_array(const std::string& file, const std::string& 
         fmt::format("holds {} values where {} are needed", element_count(entry.dims), expected));
   std::vector<double> values(static_cast<size_t>(expected));
   if (expected > 0 && cg_array_read_as(entry.index, CGNS_ENUMV(RealDouble), values.data()) != CG_OK)
-    cgns_fail(file, node, "cannot read the values");
+    cgns_library_fail(file, node, "cannot read the values");
   return values;
 }
 
@@ -79,7 +79,7 @@ std::vector<std::string> read_pointers(const std::string& file, const std::strin
                           steps, entry.dims.size(), fmt::join(entry.dims, ", ")));
   std::vector<char> text(static_cast<size_t>(32 * steps));
   if (cg_array_read(entry.index, text.data()) != CG_OK)
-    cgns_fail(file, node, "cannot read the node names");
+    cgns_library_fail(file, node, "cannot read the node names");
   std::vector<std::string> names;
   for (int64_t s = 0; s < steps; ++s) names.push_back(cgns_name(text.data() + 32 * s, 32));
   return names;
@@ -97,11 +97,11 @@ void read_zone_structure(CgnsReaderState& state, CgnsZoneState& zone, int64_t st
 
   int grid_count = 0;
   if (cg_ngrids(fn, B, Z, &grid_count) != CG_OK)
-    cgns_fail(file, zpath, "cannot list the GridCoordinates nodes");
+    cgns_library_fail(file, zpath, "cannot list the GridCoordinates nodes");
   for (int g = 1; g <= grid_count; ++g) {
     char name[33] = {};
     if (cg_grid_read(fn, B, Z, g, name) != CG_OK)
-      cgns_fail(file, zpath, fmt::format("cannot read GridCoordinates node {}", g));
+      cgns_library_fail(file, zpath, fmt::format("cannot read GridCoordinates node {}", g));
     zone.grids.push_back(cgns_name(name, 32));
   }
   if (zone.grids.empty())
@@ -109,14 +109,14 @@ void read_zone_structure(CgnsReaderState& state, CgnsZoneState& zone, int64_t st
 
   int solution_count = 0;
   if (cg_nsols(fn, B, Z, &solution_count) != CG_OK)
-    cgns_fail(file, zpath, "cannot list the FlowSolution nodes");
+    cgns_library_fail(file, zpath, "cannot list the FlowSolution nodes");
   for (int s = 1; s <= solution_count; ++s) {
     CgnsSolution solution;
     solution.index = s;
     char name[33] = {};
     CGNS_ENUMT(GridLocation_t) location = CGNS_ENUMV(Vertex);
     if (cg_sol_info(fn, B, Z, s, name, &location) != CG_OK)
-      cgns_fail(file, zpath, fmt::format("cannot read FlowSolution node {}", s));
+      cgns_library_fail(file, zpath, fmt::format("cannot read FlowSolution node {}", s));
     solution.name = cgns_name(name, 32);
     solution.location_name = cg_GridLocationName(location);
     solution.location = location == CGNS_ENUMV(Vertex)       ? CgnsLocation::vertex
@@ -130,14 +130,14 @@ void read_zone_structure(CgnsReaderState& state, CgnsZoneState& zone, int64_t st
     int field_count = 0;
     const std::string spath = zpath + "/" + solution.name;
     if (cg_nfields(fn, B, Z, s, &field_count) != CG_OK)
-      cgns_fail(file, spath, "cannot list the fields");
+      cgns_library_fail(file, spath, "cannot list the fields");
     for (int f = 1; f <= field_count; ++f) {
       CgnsField field;
       field.index = f;
       char field_name[33] = {};
       CGNS_ENUMT(DataType_t) type = CGNS_ENUMV(DataTypeNull);
       if (cg_field_info(fn, B, Z, s, f, &type, field_name) != CG_OK)
-        cgns_fail(file, spath, fmt::format("cannot read field {}", f));
+        cgns_library_fail(file, spath, fmt::format("cannot read field {}", f));
       field.name = cgns_name(field_name, 32);
       field.data_type = static_cast<int>(type);
       if (type == CGNS_ENUMV(Character)) continue;  // text carries no field
@@ -148,12 +148,12 @@ void read_zone_structure(CgnsReaderState& state, CgnsZoneState& zone, int64_t st
 
   int motion_count = 0;
   if (cg_n_rigid_motions(fn, B, Z, &motion_count) != CG_OK)
-    cgns_fail(file, zpath, "cannot list the RigidGridMotion nodes");
+    cgns_library_fail(file, zpath, "cannot list the RigidGridMotion nodes");
   for (int r = 1; r <= motion_count; ++r) {
     char name[33] = {};
     CGNS_ENUMT(RigidGridMotionType_t) type = CGNS_ENUMV(RigidGridMotionTypeNull);
     if (cg_rigid_motion_read(fn, B, Z, r, name, &type) != CG_OK)
-      cgns_fail(file, zpath, fmt::format("cannot read RigidGridMotion node {}", r));
+      cgns_library_fail(file, zpath, fmt::format("cannot read RigidGridMotion node {}", r));
     zone.motions.push_back(cgns_name(name, 32));
   }
 
@@ -167,12 +167,12 @@ void read_zone_structure(CgnsReaderState& state, CgnsZoneState& zone, int64_t st
   char iter_name[33] = {};
   const int has_iterative = cg_ziter_read(fn, B, Z, iter_name);
   if (has_iterative != CG_OK && has_iterative != CG_NODE_NOT_FOUND)
-    cgns_fail(file, zpath, "cannot read ZoneIterativeData");
+    cgns_library_fail(file, zpath, "cannot read ZoneIterativeData");
   bool solution_pointers = false, motion_pointers = false;
   if (has_iterative == CG_OK) {
     const std::string ipath = zpath + "/" + cgns_name(iter_name, 32);
     if (cg_goto(fn, B, "Zone_t", Z, "ZoneIterativeData_t", 1, "end") != CG_OK)
-      cgns_fail(file, ipath, "cannot open ZoneIterativeData");
+      cgns_library_fail(file, ipath, "cannot open ZoneIterativeData");
     for (const auto& [name, entry] : arrays_here(file, ipath)) {
       const std::string node = ipath + "/" + name;
       const bool grid_pointers = name == "GridCoordinatesPointers";
@@ -248,7 +248,7 @@ CgnsSeries open_cgns_series(const std::string& path) {
   const int fn = state->fn();
 
   int base_count = 0;
-  if (cg_nbases(fn, &base_count) != CG_OK) cgns_fail(path, "/", "cannot list the bases");
+  if (cg_nbases(fn, &base_count) != CG_OK) cgns_library_fail(path, "/", "cannot list the bases");
   CgnsSeries series;
   series.path = path;
   std::vector<std::string> seen;
@@ -256,7 +256,7 @@ CgnsSeries open_cgns_series(const std::string& path) {
     char name[33] = {};
     int cell_dim = 0, phys_dim = 0;
     if (cg_base_read(fn, b, name, &cell_dim, &phys_dim) != CG_OK)
-      cgns_fail(path, "/", fmt::format("cannot read base {}", b));
+      cgns_library_fail(path, "/", fmt::format("cannot read base {}", b));
     seen.push_back(
         fmt::format("'{}' ({}-D cells in {}-D)", cgns_name(name, 32), cell_dim, phys_dim));
     if (cell_dim == 3 && phys_dim == 3) {
@@ -280,12 +280,12 @@ CgnsSeries open_cgns_series(const std::string& path) {
   if (has_iterative == CG_NODE_NOT_FOUND) {
     series.times = {0.0};
   } else if (has_iterative != CG_OK) {
-    cgns_fail(path, state->base_path, "cannot read BaseIterativeData");
+    cgns_library_fail(path, state->base_path, "cannot read BaseIterativeData");
   } else {
     const std::string ipath = state->base_path + "/" + cgns_name(iter_name, 32);
     if (steps < 1) cgns_fail(path, ipath, fmt::format("NumberOfSteps is {}", steps));
     if (cg_goto(fn, B, "BaseIterativeData_t", 1, "end") != CG_OK)
-      cgns_fail(path, ipath, "cannot open BaseIterativeData");
+      cgns_library_fail(path, ipath, "cannot open BaseIterativeData");
     const auto arrays = arrays_here(path, ipath);
     if (const auto it = arrays.find("TimeValues"); it != arrays.end()) {
       series.times = read_real_array(path, ipath + "/TimeValues", it->second, steps);
@@ -303,7 +303,7 @@ CgnsSeries open_cgns_series(const std::string& path) {
 
   int zone_count = 0;
   if (cg_nzones(fn, B, &zone_count) != CG_OK)
-    cgns_fail(path, state->base_path, "cannot list the zones");
+    cgns_library_fail(path, state->base_path, "cannot list the zones");
   if (zone_count < 1) cgns_fail(path, state->base_path, "the base holds no zone");
   for (int z = 1; z <= zone_count; ++z) {
     CgnsZoneState zone;
@@ -312,7 +312,7 @@ CgnsSeries open_cgns_series(const std::string& path) {
     cgsize_t size[9] = {};
     CGNS_ENUMT(ZoneType_t) type = CGNS_ENUMV(ZoneTypeNull);
     if (cg_zone_type(fn, B, z, &type) != CG_OK || cg_zone_read(fn, B, z, name, size) != CG_OK)
-      cgns_fail(path, state->base_path, fmt::format("cannot read zone {}", z));
+      cgns_library_fail(path, state->base_path, fmt::format("cannot read zone {}", z));
     zone.info.name = cgns_name(name, 32);
     zone.info.path = state->base_path + "/" + zone.info.name;
     if (type == CGNS_ENUMV(Structured)) {

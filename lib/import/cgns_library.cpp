@@ -32,6 +32,10 @@ std::unique_lock<std::recursive_mutex> cgns_lock() {
 }
 
 void cgns_fail(const std::string& file, const std::string& node, const std::string& what) {
+  fail(ExitCode::invalid_input, "{}: {}: {}", file, node.empty() ? "/" : node, what);
+}
+
+void cgns_library_fail(const std::string& file, const std::string& node, const std::string& what) {
   const char* library = cg_get_error();
   const std::string detail =
       library != nullptr && *library != '\0' && std::string(library) != "no CGNS error reported"
@@ -42,14 +46,17 @@ void cgns_fail(const std::string& file, const std::string& node, const std::stri
 
 CgnsFile::CgnsFile(const std::string& path, Mode mode) : path_(path) {
   auto lock = cgns_lock();
-  if (mode == Mode::read) check_cgns_file(path);
+  if (mode == Mode::read) {
+    check_cgns_file(path);
+    scan_cgns_tree(path);
+  }
   const int cg_mode = mode == Mode::read ? CG_MODE_READ : CG_MODE_WRITE;
   if (mode == Mode::write) cg_set_file_type(CG_FILE_HDF5);
   if (cg_open(path.c_str(), cg_mode, &handle_) != CG_OK) {
     handle_ = -1;
     if (mode == Mode::write)
       fail(ExitCode::runtime, "{}: cannot create the CGNS file: {}", path, cg_get_error());
-    cgns_fail(path, "/", "the CGNS library cannot open the file");
+    cgns_library_fail(path, "/", "the CGNS library cannot open the file");
   }
 }
 

@@ -13,9 +13,12 @@ namespace hv {
 // Held around every CGNS call (and around any sequence that relies on cg_goto's position).
 std::unique_lock<std::recursive_mutex> cgns_lock();
 
-// Throws Error(invalid_input) "<file>: <node>: <what> (CGNS: <library message>)".
+// Throws Error(invalid_input) "<file>: <node>: <what>" for a defect hv found.
 [[noreturn]] void cgns_fail(const std::string& file, const std::string& node,
                             const std::string& what);
+// The same for a library call that failed, with "(CGNS: <the library's message>)".
+[[noreturn]] void cgns_library_fail(const std::string& file, const std::string& node,
+                                    const std::string& what);
 
 // An open CGNS file (read or write), closed on destruction. Opening for reading checks the
 // file first (check_cgns_file). Callers hold cgns_lock() while using it.

@@ -22,12 +22,12 @@ std::optional<std::vector<int64_t>> cgns_node_dims(const CgnsReaderState& state,
   int cgio = 0;
   double root = 0, id = 0;
   if (cg_get_cgio(state.fn(), &cgio) != CG_OK || cg_root_id(state.fn(), &root) != CG_OK)
-    cgns_fail(state.path, path, "cannot reach the file's node tree");
+    cgns_library_fail(state.path, path, "cannot reach the file's node tree");
   if (cgio_get_node_id(cgio, root, path.c_str(), &id) != CG_OK) return std::nullopt;
   int rank = 0;
   cgsize_t dims[CGIO_MAX_DIMENSIONS] = {};
   if (cgio_get_dimensions(cgio, id, &rank, dims) != CG_OK || rank < 0 || rank > CGIO_MAX_DIMENSIONS)
-    cgns_fail(state.path, path, "cannot read the node's dimensions");
+    cgns_library_fail(state.path, path, "cannot read the node's dimensions");
   return std::vector<int64_t>(dims, dims + rank);
 }
 
@@ -60,7 +60,7 @@ void read_sections(const CgnsReaderState& state, CgnsZoneState& zone, bool skip_
   CgnsMesh& mesh = zone.mesh;
   int section_count = 0;
   if (cg_nsections(fn, B, Z, &section_count) != CG_OK)
-    cgns_fail(file, zone.info.path, "cannot list the element sections");
+    cgns_library_fail(file, zone.info.path, "cannot list the element sections");
   std::vector<Section> sections;
   for (int s = 1; s <= section_count; ++s) {
     Section section;
@@ -70,7 +70,7 @@ void read_sections(const CgnsReaderState& state, CgnsZoneState& zone, bool skip_
     cgsize_t start = 0, end = 0;
     int boundary = 0, parent = 0;
     if (cg_section_read(fn, B, Z, s, name, &type, &start, &end, &boundary, &parent) != CG_OK)
-      cgns_fail(file, zone.info.path, fmt::format("cannot read element section {}", s));
+      cgns_library_fail(file, zone.info.path, fmt::format("cannot read element section {}", s));
     section.name = cgns_name(name, 32);
     section.type = static_cast<int>(type);
     section.start = start;
@@ -156,7 +156,7 @@ void read_sections(const CgnsReaderState& state, CgnsZoneState& zone, bool skip_
       std::vector<cgsize_t> offsets(static_cast<size_t>(count + 1));
       if (cg_poly_elements_read(fn, B, Z, section.index, elements.data(), offsets.data(),
                                 nullptr) != CG_OK)
-        cgns_fail(file, node, "cannot read the MIXED elements");
+        cgns_library_fail(file, node, "cannot read the MIXED elements");
       if (offsets[0] != 0 || offsets[static_cast<size_t>(count)] != size)
         cgns_fail(file, node + "/ElementStartOffset",
                   fmt::format("offsets run {}..{} but ElementConnectivity holds {} entries "
@@ -193,7 +193,7 @@ void read_sections(const CgnsReaderState& state, CgnsZoneState& zone, bool skip_
                 fmt::format("holds {} node ids but {} elements of {} need {} (counts disagree)",
                             size, count, info.name, count * info.node_count));
     if (cg_elements_read(fn, B, Z, section.index, elements.data(), nullptr) != CG_OK)
-      cgns_fail(file, node, "cannot read the elements");
+      cgns_library_fail(file, node, "cannot read the elements");
     for (int64_t e = 0; e < count; ++e)
       add_element(section.type, elements.data() + e * info.node_count, node, section.start + e);
   }
@@ -238,8 +238,9 @@ void make_structured(CgnsZoneState& zone) {
 
 }  // namespace
 
-void read_cgns_mesh(const CgnsReaderState& state, CgnsZoneState& zone, bool skip_unsupported) {
+void read_cgns_mesh(CgnsReaderState& state, CgnsZoneState& zone, bool skip_unsupported) {
   if (zone.mesh.read && zone.mesh.skip_unsupported == skip_unsupported) return;
+  ++state.counts.mesh_reads;
   zone.mesh = CgnsMesh{};
   zone.mesh.cells.name = zone.info.name;
   if (zone.info.structured)
@@ -250,15 +251,16 @@ void read_cgns_mesh(const CgnsReaderState& state, CgnsZoneState& zone, bool skip
   zone.mesh.skip_unsupported = skip_unsupported;
 }
 
-const std::vector<Vec3d>& read_cgns_points(const CgnsReaderState& state, CgnsZoneState& zone,
-                                           int grid) {
+const std::vector<Vec3d>& read_cgns_points(CgnsReaderState& state, CgnsZoneState& zone, int grid) {
   if (zone.points_grid == grid) return zone.points;
+  ++state.counts.coordinate_reads;
   const int fn = state.fn();
   const std::string node = zone.info.path + "/" + zone.grids[static_cast<size_t>(grid)];
   if (cg_goto(fn, state.base, "Zone_t", zone.zone, "GridCoordinates_t", grid + 1, "end") != CG_OK)
-    cgns_fail(state.path, node, "cannot open the coordinates");
+    cgns_library_fail(state.path, node, "cannot open the coordinates");
   int count = 0;
-  if (cg_narrays(&count) != CG_OK) cgns_fail(state.path, node, "cannot list the coordinates");
+  if (cg_narrays(&count) != CG_OK)
+    cgns_library_fail(state.path, node, "cannot list the coordinates");
   const int64_t n = zone.info.vertex_count;
   std::vector<Vec3d> points(static_cast<size_t>(n));
   const char* axes[3] = {"CoordinateX", "CoordinateY", "CoordinateZ"};
@@ -270,7 +272,7 @@ const std::vector<Vec3d>& read_cgns_points(const CgnsReaderState& state, CgnsZon
     int rank = 0;
     cgsize_t dims[12] = {};
     if (cg_array_info(a, name, &type, &rank, dims) != CG_OK)
-      cgns_fail(state.path, node, fmt::format("cannot read coordinate array {}", a));
+      cgns_library_fail(state.path, node, fmt::format("cannot read coordinate array {}", a));
     const std::string array = cgns_name(name, 32);
     const int axis = array == axes[0] ? 0 : array == axes[1] ? 1 : array == axes[2] ? 2 : -1;
     if (axis < 0) continue;
@@ -282,7 +284,7 @@ const std::vector<Vec3d>& read_cgns_points(const CgnsReaderState& state, CgnsZon
           fmt::format("holds {} values but the zone has {} vertices (counts disagree)", size, n));
     values.assign(static_cast<size_t>(n), 0.0);
     if (cg_array_read_as(a, CGNS_ENUMV(RealDouble), values.data()) != CG_OK)
-      cgns_fail(state.path, node + "/" + array, "cannot read the coordinates");
+      cgns_library_fail(state.path, node + "/" + array, "cannot read the coordinates");
     for (int64_t p = 0; p < n; ++p)
       points[static_cast<size_t>(p)][axis] = values[static_cast<size_t>(p)];
     found[axis] = true;
@@ -339,10 +341,11 @@ DeclaredMotion read_cgns_motion(const CgnsReaderState& state, const CgnsZoneStat
   const int fn = state.fn();
   const std::string node = zone.info.path + "/" + zone.motions[static_cast<size_t>(motion)];
   if (cg_goto(fn, state.base, "Zone_t", zone.zone, "RigidGridMotion_t", motion + 1, "end") != CG_OK)
-    cgns_fail(state.path, node, "cannot open the rigid motion");
+    cgns_library_fail(state.path, node, "cannot open the rigid motion");
   std::optional<bool> degrees = degrees_here();
   int count = 0;
-  if (cg_narrays(&count) != CG_OK) cgns_fail(state.path, node, "cannot list the motion's arrays");
+  if (cg_narrays(&count) != CG_OK)
+    cgns_library_fail(state.path, node, "cannot list the motion's arrays");
   std::map<std::string, std::vector<double>> arrays;
   for (int a = 1; a <= count; ++a) {
     char name[33] = {};
@@ -350,7 +353,7 @@ DeclaredMotion read_cgns_motion(const CgnsReaderState& state, const CgnsZoneStat
     int rank = 0;
     cgsize_t dims[12] = {};
     if (cg_array_info(a, name, &type, &rank, dims) != CG_OK)
-      cgns_fail(state.path, node, fmt::format("cannot read array {}", a));
+      cgns_library_fail(state.path, node, fmt::format("cannot read array {}", a));
     const std::string array = cgns_name(name, 32);
     const bool origin = array == "OriginLocation";
     if (!origin && array != "RigidRotationAngle" && array != "RigidVelocity" &&
@@ -366,7 +369,7 @@ DeclaredMotion read_cgns_motion(const CgnsReaderState& state, const CgnsZoneStat
                       origin ? "[3, 2]" : "[3]"));
     std::vector<double> values(origin ? 6 : 3);
     if (cg_array_read_as(a, CGNS_ENUMV(RealDouble), values.data()) != CG_OK)
-      cgns_fail(state.path, node + "/" + array, "cannot read the values");
+      cgns_library_fail(state.path, node + "/" + array, "cannot read the values");
     for (double v : values)
       if (!std::isfinite(v)) cgns_fail(state.path, node + "/" + array, "holds a non-finite value");
     if (array == "RigidRotationAngle") {

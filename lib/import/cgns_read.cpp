@@ -136,7 +136,7 @@ std::vector<float> read_field(const CgnsReaderState& state, const CgnsZoneState&
   std::vector<float> values(static_cast<size_t>(expected));
   if (cg_field_read(state.fn(), state.base, zone.zone, solution.index, name.c_str(),
                     CGNS_ENUMV(RealSingle), lo.data(), hi.data(), values.data()) != CG_OK)
-    cgns_fail(state.path, node, "cannot read the values");
+    cgns_library_fail(state.path, node, "cannot read the values");
   return values;
 }
 
@@ -167,9 +167,9 @@ std::vector<float> gather_cells(const DataArray& array, const std::vector<int64_
   return out;
 }
 
-NearBodyBlock read_zone_step(const CgnsReaderState& state, CgnsZoneState& zone, size_t step,
-                             double time, const std::vector<FieldPlan>& plans,
-                             const ImportOptions& options, uint64_t* flipped, uint64_t* skipped) {
+NearBodyBlock read_zone_step(CgnsReaderState& state, CgnsZoneState& zone, size_t step, double time,
+                             const std::vector<FieldPlan>& plans, const ImportOptions& options,
+                             uint64_t* flipped, uint64_t* skipped) {
   read_cgns_mesh(state, zone, options.skip_unsupported_cells);
   const CgnsZoneStep& uses = zone.steps[step];
   const std::vector<Vec3d>& reference = read_cgns_points(state, zone, uses.grid);
@@ -266,6 +266,11 @@ NearBodyBlock read_zone_step(const CgnsReaderState& state, CgnsZoneState& zone, 
 }
 
 }  // namespace
+
+CgnsReadCounts cgns_read_counts(const CgnsSeries& series) {
+  auto lock = cgns_lock();
+  return series.state->counts;
+}
 
 std::vector<FieldInfo> list_cgns_fields(const CgnsSeries& series, size_t step) {
   if (step >= series.times.size())

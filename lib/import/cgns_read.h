@@ -68,4 +68,12 @@ std::vector<FieldInfo> list_cgns_fields(const CgnsSeries& series, size_t step = 
 HybridStep read_cgns_step(const CgnsSeries& series, size_t step, const ImportOptions& options,
                           ImportStats* stats = nullptr);
 
+// How often zones' elements and coordinates were read from the file so far (the mesh is
+// read once per zone and kept; tests check that a series does not read it every step).
+struct CgnsReadCounts {
+  uint64_t mesh_reads = 0;
+  uint64_t coordinate_reads = 0;
+};
+CgnsReadCounts cgns_read_counts(const CgnsSeries& series);
+
 }  // namespace hv

@@ -68,6 +68,7 @@ struct CgnsReaderState {
   int base = 1;
   std::string base_path;  // "/Base"
   std::vector<CgnsZoneState> zones;
+  CgnsReadCounts counts;
 
   int fn() const { return file->handle(); }
 };
@@ -78,11 +79,10 @@ std::optional<std::vector<int64_t>> cgns_node_dims(const CgnsReaderState& state,
                                                    const std::string& path);
 
 // Reads the zone's cells once (kept in zone.mesh); Error(invalid_input) for what hv cannot use.
-void read_cgns_mesh(const CgnsReaderState& state, CgnsZoneState& zone, bool skip_unsupported);
+void read_cgns_mesh(CgnsReaderState& state, CgnsZoneState& zone, bool skip_unsupported);
 
 // The coordinates of grid `grid` of the zone (kept while the next step uses the same grid).
-const std::vector<Vec3d>& read_cgns_points(const CgnsReaderState& state, CgnsZoneState& zone,
-                                           int grid);
+const std::vector<Vec3d>& read_cgns_points(CgnsReaderState& state, CgnsZoneState& zone, int grid);
 
 // The rigid motion `motion` of the zone at `time` (the step's time, for rate-only motions).
 DeclaredMotion read_cgns_motion(const CgnsReaderState& state, const CgnsZoneState& zone, int motion,
