@@ -278,7 +278,7 @@ TEST_CASE("malformed plotfiles and unpaired series exit 3 naming the file",
     fs::copy(fixture.plotfiles[0], target, fs::copy_options::recursive);
     return target;
   };
-  auto rewrite = [](const std::string& path, const std::function<std::string(std::string)>& edit) {
+  auto rewrite = [](const std::string& path, const std::function<std::string(const std::string&)>& edit) {
     std::ifstream in(path, std::ios::binary);
     std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     in.close();
@@ -316,7 +316,7 @@ TEST_CASE("malformed plotfiles and unpaired series exit 3 naming the file",
   {
     const std::string p = copy("bad_version");
     rewrite(p + "/Header",
-            [](std::string t) { return "NotAPlotfile\n" + t.substr(t.find('\n') + 1); });
+            [](const std::string& t) { return "NotAPlotfile\n" + t.substr(t.find("\n") + 1); });
     cases.push_back({"bad_version",
                      mesh,
                      {p + "/Header:1", "HyperCLaw"},
@@ -324,10 +324,10 @@ TEST_CASE("malformed plotfiles and unpaired series exit 3 naming the file",
   }
   {
     const std::string p = copy("wrong_level_count");
-    rewrite(p + "/Header", [](std::string t) {
-      // The variable count says one more than the names that follow.
-      const size_t first = t.find('\n');
-      return t.substr(0, first + 1) + "3" + t.substr(t.find('\n', first + 1));
+    rewrite(p + "/Header", [](const std::string& t) {
+      // The variable count says one fewer than the names that follow.
+      const size_t first = t.find("\n");
+      return t.substr(0, first + 1) + "3" + t.substr(t.find("\n", first + 1));
     });
     cases.push_back(
         {"wrong_count", mesh, {p + "/Header"}, "--offbody " + p + " " + fixture.plotfiles[1]});
