@@ -2,6 +2,7 @@
 // run from a `.pvd` to a store.
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include "import/vtk_series.h"
@@ -12,6 +13,11 @@ namespace hv {
 // The variables of a series given the import options: the scalar fields (and the requested
 // magnitudes), or exactly `fields` when given (Error(usage) naming one that does not exist).
 std::vector<PreprocessVariable> select_variables(const Series& series,
+                                                 const ImportOptions& options);
+// The same over the fields of any source (`source` names it in messages): blanking fields
+// only when `fields` names them.
+std::vector<PreprocessVariable> select_variables(const std::vector<FieldInfo>& infos,
+                                                 const std::string& source,
                                                  const ImportOptions& options);
 
 // The store of the series options.series_path (options.steps selects source steps, options.import
