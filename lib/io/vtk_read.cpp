@@ -1,6 +1,5 @@
 #include "io/vtk_read.h"
 
-#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <map>
@@ -25,7 +24,7 @@
 
 #include "core/error.h"
 #include "core/parallel.h"
-#include "mesh/cell_geometry.h"
+#include "mesh/cell_orientation.h"
 
 namespace hv {
 
@@ -302,37 +301,22 @@ NearBodyBlock read_vtu_block(const std::string& path, const std::string& name,
     block.arrays.push_back(std::move(array));
   }
 
-  // Orientation by signed volume: cells written with the other handedness (gmsh's wedge, a
-  // mirrored hexahedron) are flipped in place. Degenerate cells are left for the validator.
-  std::atomic<uint64_t> flipped{0};
-  const int64_t kept_count = static_cast<int64_t>(block.cell_count());
-  parallel_for(
-      0, kept_count,
-      [&](int64_t c) {
-        const CellType type = static_cast<CellType>(block.cell_types[static_cast<size_t>(c)]);
-        const int size = block.cell_size(static_cast<uint64_t>(c));
-        if (size != cell_node_count(type)) return;
-        int32_t* ids = block.connectivity.data() + block.cell_offsets[static_cast<size_t>(c)];
-        Vec3d nodes[8];
-        for (int k = 0; k < size; ++k) {
-          if (ids[k] < 0) return;
-          nodes[k] = block.points[static_cast<size_t>(ids[k])];
-        }
-        if (cell_signed_volume(type, nodes) < 0) {
-          flip_cell_orientation(type, ids);
-          flipped.fetch_add(1, std::memory_order_relaxed);
-        }
-      },
-      4096);
-  counters.flipped_cells += flipped.load();
+  // Orientation by signed volume (mesh/cell_orientation.h): cells written with the other
+  // handedness (gmsh's wedge, a mirrored hexahedron) are flipped in place; tangled ones are
+  // left for the tetrahedralization, which splits them where it can and counts them.
+  const OrientationFix orientation = orient_cells(block);
+  counters.flipped_cells += orientation.flipped;
   counters.skipped_cells += skipped;
-  if (flipped.load() > 0)
-    spdlog::debug("{}: flipped the orientation of {} cells", path, flipped.load());
+  if (orientation.flipped > 0)
+    spdlog::debug("{}: flipped the orientation of {} cells", path, orientation.flipped);
+  if (orientation.inverted > 0)
+    spdlog::debug("{}: {} inverted cells whose neighbours say they are tangled, not mirrored", path,
+                  orientation.inverted);
   if (skipped > 0) spdlog::info("{}: skipped {} cells of unsupported type", path, skipped);
 
   HybridStep single;
   single.blocks.push_back(std::move(block));
-  require_valid(single, path);
+  require_valid(single, path, CellVolumeCheck::leave_to_tetrahedralization);
   return std::move(single.blocks.front());
 }
 

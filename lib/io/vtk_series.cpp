@@ -351,7 +351,7 @@ HybridStep read_step(const Series& series, size_t step_index, const ImportOption
       keep_fields(patch.arrays, options.fields);
     }
   }
-  require_valid(step, where);
+  require_valid(step, where, CellVolumeCheck::leave_to_tetrahedralization);
   if (counters.flipped_cells > 0)
     spdlog::info("{}: fixed the orientation of {} cells (negative signed volume)", where,
                  counters.flipped_cells);

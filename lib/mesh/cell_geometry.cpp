@@ -1,5 +1,6 @@
 #include "mesh/cell_geometry.h"
 
+#include <algorithm>
 #include <utility>
 
 namespace hv {
@@ -19,11 +20,25 @@ double cell_signed_volume(CellType type, const Vec3d* nodes) {
   for (int f = 0; f < faces.count; ++f) {
     const int* n = faces.nodes[f];
     // Outward face (a, b, c): the tetrahedron (a, b, c, centroid) is negative, so subtract.
-    volume -= tet_signed_volume(nodes[n[0]], nodes[n[1]], nodes[n[2]], centroid);
-    if (faces.size[f] == 4)
-      volume -= tet_signed_volume(nodes[n[0]], nodes[n[2]], nodes[n[3]], centroid);
+    if (faces.size[f] == 3) {
+      volume -= tet_signed_volume(nodes[n[0]], nodes[n[1]], nodes[n[2]], centroid);
+      continue;
+    }
+    const double along_02 = tet_signed_volume(nodes[n[0]], nodes[n[1]], nodes[n[2]], centroid) +
+                            tet_signed_volume(nodes[n[0]], nodes[n[2]], nodes[n[3]], centroid);
+    const double along_13 = tet_signed_volume(nodes[n[0]], nodes[n[1]], nodes[n[3]], centroid) +
+                            tet_signed_volume(nodes[n[1]], nodes[n[2]], nodes[n[3]], centroid);
+    volume -= 0.5 * (along_02 + along_13);
   }
   return volume;
+}
+
+double flat_cell_volume(CellType type, const Vec3d* nodes) {
+  Box3d box;
+  for (int i = 0; i < cell_node_count(type); ++i) box.extend(nodes[i]);
+  const Vec3d e = box.size();
+  const double scale = std::max({e.x, e.y, e.z});
+  return 1e-12 * scale * scale * scale;
 }
 
 void flip_cell_orientation(CellType type, int32_t* ids) {

@@ -156,7 +156,7 @@ void check_arrays(const std::vector<DataArray>& arrays, uint64_t point_tuples, u
 }
 
 void validate_block(const NearBodyBlock& block, size_t block_index, const std::string& pre,
-                    std::vector<std::string>& problems) {
+                    CellVolumeCheck volumes, std::vector<std::string>& problems) {
   const std::string where =
       fmt::format("{}block {} '{}'", pre, block_index, block.name.empty() ? "?" : block.name);
   const uint64_t point_count = block.points.size();
@@ -210,13 +210,9 @@ void validate_block(const NearBodyBlock& block, size_t block_index, const std::s
       out_of_range.add(c);
       continue;
     }
+    if (volumes != CellVolumeCheck::reject) continue;
     const double volume = cell_signed_volume(*type, nodes);
-    // Zero volume relative to the cell's size: |V| <= 1e-12 * (longest edge of its box)^3.
-    Box3d box;
-    for (int k = 0; k < size; ++k) box.extend(nodes[k]);
-    const Vec3d ext = box.size();
-    const double scale = std::max({ext.x, ext.y, ext.z});
-    if (!(std::abs(volume) > 1e-12 * scale * scale * scale))
+    if (!(std::abs(volume) > flat_cell_volume(*type, nodes)))
       degenerate.add(c);
     else if (volume < 0)
       inverted.add(c);
@@ -320,7 +316,8 @@ void validate_amr(const AmrHierarchy& amr, const std::string& pre,
 
 }  // namespace
 
-std::vector<std::string> validate(const HybridStep& step, const std::string& source) {
+std::vector<std::string> validate(const HybridStep& step, const std::string& source,
+                                  CellVolumeCheck volumes) {
   std::vector<std::string> problems;
   const std::string pre = prefix(source);
   if (step.blocks.empty() && step.amr.empty()) {
@@ -330,7 +327,7 @@ std::vector<std::string> validate(const HybridStep& step, const std::string& sou
   if (!std::isfinite(step.time)) problems.push_back(pre + "non-finite time value");
   std::unordered_set<std::string> names;
   for (size_t b = 0; b < step.blocks.size(); ++b) {
-    validate_block(step.blocks[b], b, pre, problems);
+    validate_block(step.blocks[b], b, pre, volumes, problems);
     if (!step.blocks[b].name.empty() && !names.insert(step.blocks[b].name).second)
       problems.push_back(
           fmt::format("{}block {}: name '{}' is used twice", pre, b, step.blocks[b].name));
@@ -339,8 +336,8 @@ std::vector<std::string> validate(const HybridStep& step, const std::string& sou
   return problems;
 }
 
-void require_valid(const HybridStep& step, const std::string& source) {
-  const std::vector<std::string> problems = validate(step, source);
+void require_valid(const HybridStep& step, const std::string& source, CellVolumeCheck volumes) {
+  const std::vector<std::string> problems = validate(step, source, volumes);
   if (problems.empty()) return;
   constexpr size_t kShown = 10;
   std::string message = fmt::format("invalid hybrid grid ({} problem{}):", problems.size(),

@@ -103,11 +103,18 @@ struct HybridStep {
   AmrHierarchy amr;
 };
 
+// Whether inverted and zero-volume cells are problems. The importer leaves them to the
+// tetrahedralization, which splits what it can, leaves a few out and refuses a block where
+// they are many (mesh/tetrahedralize.h); other callers want every cell positive.
+enum class CellVolumeCheck : uint8_t { reject, leave_to_tetrahedralization };
+
 // Problems found in a step, each naming block or patch, element and what is wrong; empty when
 // valid. `source` (a file name, "step 3") prefixes every message.
-std::vector<std::string> validate(const HybridStep& step, const std::string& source = {});
+std::vector<std::string> validate(const HybridStep& step, const std::string& source = {},
+                                  CellVolumeCheck volumes = CellVolumeCheck::reject);
 
 // Throws hv::Error(invalid_input) listing the first problems when the step is invalid.
-void require_valid(const HybridStep& step, const std::string& source = {});
+void require_valid(const HybridStep& step, const std::string& source = {},
+                   CellVolumeCheck volumes = CellVolumeCheck::reject);
 
 }  // namespace hv
