@@ -37,8 +37,10 @@ if(HV_HAVE_CUDA)
   catch_discover_tests(hv_cuda_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR} TEST_PREFIX "cuda: ")
 endif()
 
-# The import tests write their fixtures with VTK's own writers.
-target_link_libraries(hv_tests PRIVATE ${VTK_LIBRARIES})
+# The import tests write their fixtures with VTK's own writers; the warped-cell tests measure
+# volumes with VTK's vtkCellQuality (FiltersVerdict, for the tests only).
+find_package(VTK 9.1 REQUIRED COMPONENTS FiltersVerdict)
+target_link_libraries(hv_tests PRIVATE ${VTK_LIBRARIES} VTK::FiltersVerdict)
 
 # ThreadSanitizer run of the step cache (scripts/test builds it into build-tsan): the cache's
 # core sources and its tests alone, so that the sanitized build stays small and fast.

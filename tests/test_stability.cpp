@@ -4,13 +4,15 @@
 // test_kernels_tet_walk.cpp), a ray grazing the boundary face, overlapping blocks, the camera
 // inside blocks, the re-entrant U (single-pass's miss measured) and NaN values
 // (test_render_methods.cpp), inverted and zero-volume cells (rejected by the validator,
-// test_hybrid_step.cpp; flipped by the importer, test_vtk_import.cpp). Added here:
+// test_hybrid_step.cpp; flipped by the importer, test_vtk_import.cpp; warped, tangled and
+// garbage cells through the tetrahedralization, test_warped_cells.cpp). Added here:
 //  - rays on AMR patch faces, patch edges and corners, KD split planes and the near-body boundary
 //    plane, for every method including the reference;
 //  - near-flat tetrahedra (a layer 1e-4 .. 1e-7 thick inside the grid);
 //  - boundary-layer prisms of aspect ratio 1e-4 through the real tetrahedralization, seen at
 //    grazing incidence;
 //  - near-flat and inverted prisms through validation and tetrahedralization;
+//  - a cell left out of its block (no positive split): a hole inside the grid;
 //  - very small and very large scenes (scale 1e-3 and 1e3) and a scene far from the origin
 //    (offset 1e5);
 //  - infinite field values (+inf, -inf) on the near-body grid and in the AMR.
@@ -49,13 +51,19 @@ RenderSettings ramp_settings(Method method) {
   return settings;
 }
 
-// The closed-form opacity of a ray through one box filled with ramp_field.
-double closed_form_alpha(const Ray& ray, const Box3f& box) {
+// The integral of ramp_field along the ray's chord through `box` (0 if it misses).
+double ramp_integral(const Ray& ray, const Box3f& box) {
   float t0 = 0.0f, t1 = INFINITY;
-  if (!clip_ray_to_box(ray, box, t0, t1) || !(t1 > t0)) return 0.0;
+  if (box.lo.x > box.hi.x || !clip_ray_to_box(ray, box, t0, t1) || !(t1 > t0)) return 0.0;
   const double s0 = ramp_field(ray.origin + ray.dir * t0);
   const double s1 = ramp_field(ray.origin + ray.dir * t1);
-  return 1.0 - std::exp(-(t1 - t0) * 2.0 * 0.5 * (s0 + s1));
+  return (t1 - t0) * 0.5 * (s0 + s1);
+}
+
+// The closed-form opacity of a ray through one box filled with ramp_field, less an empty
+// `hole` box inside it.
+double closed_form_alpha(const Ray& ray, const Box3f& box, const Box3f& hole = {}) {
+  return 1.0 - std::exp(-2.0 * (ramp_integral(ray, box) - ramp_integral(ray, hole)));
 }
 
 struct Agreement {
@@ -65,11 +73,11 @@ struct Agreement {
 };
 
 Agreement compare_closed_form(const FrameImage& image, const CameraView& cam, const Box3f& box,
-                              double margin) {
+                              double margin, const Box3f& hole) {
   Agreement agreement;
   for (int py = 0; py < cam.height; ++py) {
     for (int px = 0; px < cam.width; ++px) {
-      const double alpha = closed_form_alpha(camera_ray(cam, px, py), box);
+      const double alpha = closed_form_alpha(camera_ray(cam, px, py), box, hole);
       const Vec4f got = image.rgba[size_t(py) * size_t(cam.width) + size_t(px)];
       if (alpha > 0.01) ++agreement.covered;
       if (std::fabs(got.w - alpha) > margin || std::fabs(got.x - 0.8 * alpha) > margin)
@@ -86,10 +94,10 @@ Agreement compare_closed_form(const FrameImage& image, const CameraView& cam, co
 // at most a tenth of the covered pixels, and never over-counts. No walk hits its step bound and
 // no pixel is NaN.
 void check_against_closed_form(const FrameImage& image, const CameraView& cam, const Box3f& box,
-                               Method method, const std::string& what) {
+                               Method method, const std::string& what, const Box3f& hole = {}) {
   INFO(what << ", method " << method_name(method));
   const double margin = method == Method::reference ? 5e-3 : 2e-4;
-  const Agreement a = compare_closed_form(image, cam, box, margin);
+  const Agreement a = compare_closed_form(image, cam, box, margin, hole);
   CHECK(a.covered > cam.width * cam.height / 8);
   CHECK(a.over == 0);
   if (method == Method::single_pass) {
@@ -368,6 +376,79 @@ TEST_CASE("near-flat prisms pass validation; inverted ones are rejected naming t
   } catch (const Error& e) {
     CHECK(e.code() == ExitCode::invalid_input);
     CHECK(std::string(e.what()).find("boundary_layer") != std::string::npos);
+  }
+}
+
+TEST_CASE("a cell left out of the grid is a hole every method passes", "[stability]") {
+  // A warped cell without any positive split is left out of its block (docs/geometry.md): its
+  // faces become boundary inside the block. Here an inner cube of a 4 x 4 x 4 block of cubes
+  // (0.25 wide) is left out; every chord through it loses exactly the hole's part of the ramp, and
+  // rays that leave the grid into the hole must find it again behind it (multi-pass: at the
+  // next boundary triangle; single-pass: by its probes) without hitting a walk bound.
+  NearBodyBlock block;
+  block.name = "holed";
+  const int n = 4;
+  auto id = [&](int i, int j, int k) { return int32_t(i + (n + 1) * (j + (n + 1) * k)); };
+  for (int k = 0; k <= n; ++k)
+    for (int j = 0; j <= n; ++j)
+      for (int i = 0; i <= n; ++i) block.points.push_back(Vec3d(i, j, k) * 0.25);
+  int hole_cell = -1;
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        if (i == 1 && j == 2 && k == 1) hole_cell = int(block.cell_count());
+        block.add_cell(CellType::hexahedron, {id(i, j, k), id(i + 1, j, k), id(i + 1, j + 1, k),
+                                              id(i, j + 1, k), id(i, j, k + 1), id(i + 1, j, k + 1),
+                                              id(i + 1, j + 1, k + 1), id(i, j + 1, k + 1)});
+      }
+  TetBlock tets = tetrahedralize(block);
+  TetBlock holed = tets;
+  holed.tets.clear();
+  for (size_t t = 0; t < tets.tets.size(); ++t)
+    if (tets.tet_cell[t] != hole_cell) holed.tets.push_back(tets.tets[t]);
+  REQUIRE(holed.tets.size() + 6 >= tets.tets.size());
+  const HostStep step = step_of(holed, 4);
+  Renderer renderer;
+  renderer.set_step(step.view());
+  const Box3f box{{0, 0, 0}, {1, 1, 1}};
+  const Box3f hole{{0.25f, 0.5f, 0.25f}, {0.5f, 0.75f, 0.5f}};
+  const std::vector<CameraView> cams = {
+      make_camera_view({-0.75f, 0.125f, 0.35f}, {0.5f, 0.625f, 0.375f}, {0, 0, 1}, 40.0f, 32, 32),
+      make_camera_view({1.5f, 1.75f, 1.25f}, {0.375f, 0.625f, 0.375f}, {0, 0, 1}, 30.0f, 32, 32),
+  };
+  // Multi-pass and the reference match the closed form at every pixel. Single-pass locates its
+  // probes by walking from a KD leaf's start cell, which fails behind the hole as behind any
+  // concavity (paper 6.2.1), so it under-counts some chords behind it: never over-counts.
+  for (size_t c = 0; c < cams.size(); ++c)
+    for (Method method : kMethods) {
+      const std::string what = "holed block, camera " + std::to_string(c);
+      const FrameImage image = renderer.render(cams[c], ramp_settings(method));
+      if (method != Method::single_pass) {
+        check_against_closed_form(image, cams[c], box, method, what, hole);
+        continue;
+      }
+      INFO(what);
+      const Agreement a = compare_closed_form(image, cams[c], box, 2e-4, hole);
+      CHECK(a.over == 0);
+      CHECK(a.wrong <= a.covered / 5);
+      CHECK(image.stats.bound_hits == 0);
+      CHECK(all_finite(image));
+    }
+  // One ray straight through the hole, along x.
+  const Vec3f origin{-1.0f, 0.625f, 0.375f};
+  const Vec3f dir{1.0f, 0.0f, 0.0f};
+  const double want = closed_form_alpha(Ray{origin, dir}, box, hole);
+  REQUIRE(want < closed_form_alpha(Ray{origin, dir}, box) - 0.01);  // the hole shows
+  for (Method method : kMethods) {
+    INFO("ray through the hole, method " << method_name(method));
+    const FrameImage image = renderer.render(one_ray(origin, dir), ramp_settings(method));
+    CHECK(image.stats.bound_hits == 0);
+    if (method == Method::single_pass) {
+      CHECK(image.rgba[0].w <= want + 2e-4);
+      CHECK(image.rgba[0].w >= want - 0.05);
+    } else {
+      CHECK(image.rgba[0].w == Approx(want).margin(method == Method::reference ? 5e-3 : 2e-4));
+    }
   }
 }
 
