@@ -48,7 +48,8 @@ int main(int argc, char** argv) {
   hv::CommonOptions common;
   hv::add_common_options(app, common);
   std::string series_path, output, steps, fields, magnitudes, compress = "none";
-  bool resume = false, force = false, list = false, skip_unsupported = false, no_gradients = false;
+  bool resume = false, force = false, list = false, skip_unsupported = false, no_gradients = false,
+       strict_cells = false;
   int kd_leaf_cells = 16, in_flight = 0;
   // Checked in the body, so that CLI11 reports an unknown flag before a missing positional.
   app.add_option("series", series_path, "The series (.pvd)");
@@ -71,6 +72,9 @@ int main(int argc, char** argv) {
   app.add_flag("--list-fields", list, "List the fields of the series and exit");
   app.add_flag("--skip-unsupported-cells", skip_unsupported,
                "Drop cells of unsupported types instead of rejecting the input");
+  app.add_flag("--strict-cells", strict_cells,
+               "Reject warped cells that the conforming rule cannot split into positive "
+               "tetrahedra, instead of splitting them otherwise or leaving them out");
   return hv::run_app(app, common, argc, argv, [&]() -> int {
     if (series_path.empty()) hv::fail(hv::ExitCode::usage, "the series (.pvd) is required");
     if (list) return list_fields_of(series_path);
@@ -85,6 +89,7 @@ int main(int argc, char** argv) {
     options.import.skip_unsupported_cells = skip_unsupported;
     options.settings.kd_leaf_cells = kd_leaf_cells;
     options.settings.gradients = !no_gradients;
+    options.settings.strict_cells = strict_cells;
     options.codec = compress == "zstd" ? hv::Codec::zstd : hv::Codec::none;
     options.mode = resume ? hv::StoreOpenMode::resume
                           : (force ? hv::StoreOpenMode::force : hv::StoreOpenMode::fresh);

@@ -151,6 +151,25 @@ json inspect_step(const StoreReader& reader, size_t step) {
                   {"removed_tets", b.removed_tets},
                   {"added_tets", b.added_tets},
                   {"neighbor_changes", b.neighbor_changes}};
+    if (b.warped.any()) {
+      const WarpedCellStats& w = b.warped;
+      json listed = json::array();
+      for (int64_t cell : w.listed)
+        if (cell >= 0) listed.push_back(cell);
+      block["warped_cells"] = {{"warped", w.warped},
+                               {"split_otherwise", w.other_split},
+                               {"centre_point", w.cell_point},
+                               {"face_points", w.face_points},
+                               {"left_out", w.dropped},
+                               {"inverted", w.inverted},
+                               {"followers", w.followers},
+                               {"volume_share", w.warped_volume},
+                               {"left_out_volume_share", w.dropped_volume},
+                               {"worst_cell", w.worst_cell},
+                               {"worst_value", w.worst_value},
+                               {"first_cells", listed},
+                               {"text", describe_warped_cells(w)}};
+    }
     if (b.position_mode == PositionMode::rigid) {
       block["transform"] = {{"rotation", b.transform.rotation},
                             {"translation", b.transform.translation},
@@ -258,6 +277,8 @@ std::string format_step(const json& d) {
         b["positions"].get<std::string>(), b["topology"].get<std::string>(),
         b["removed_tets"].get<uint64_t>(), b["added_tets"].get<uint64_t>(),
         b["neighbor_changes"].get<uint64_t>());
+    if (b.contains("warped_cells"))
+      out += fmt::format("    warped cells: {}\n", b["warped_cells"]["text"].get<std::string>());
     if (b.contains("transform")) {
       const json& t = b["transform"];
       out +=

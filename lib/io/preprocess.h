@@ -36,6 +36,7 @@ struct StepSettings {
   int kd_leaf_cells = 16;
   double rigid_relative_tolerance = 1e-6;
   bool gradients = true;
+  bool strict_cells = false;  // refuse warped cells the rule cannot split (--strict-cells)
 };
 
 // Seconds per stage (summed over steps in a report); the columns of the paper's Table 2.

@@ -96,7 +96,11 @@ StepProduct preprocess_step(const HybridStep& step, const StepSettings& settings
   parallel_for(0, int64_t(block_count), [&](int64_t b) {
     const NearBodyBlock& block = step.blocks[b];
     BlockWork& w = work[b];
-    w.tets = tetrahedralize(block);
+    try {
+      w.tets = tetrahedralize(block, {settings.strict_cells});
+    } catch (const Error& e) {
+      throw Error(e.code(), fmt::format("{}: {}", where, e.what()));
+    }
     if (base != nullptr && base->blocks[b].positions.size() == w.tets.points.size()) {
       CanonicalTetOrder canonical = canonical_tet_order(base->blocks[b].tets, w.tets.tets);
       if (!is_identity(canonical.order)) {
@@ -109,6 +113,13 @@ StepProduct preprocess_step(const HybridStep& step, const StepSettings& settings
     out.name = block.name;
     out.source_point_count = w.tets.source_point_count;
     for (uint8_t type : block.cell_types) out.cell_type_counts[type & 15u] += 1;
+    out.warped = w.tets.warped;
+    // Said once per series: at step 0, and at a later step only where it differs.
+    if (out.warped.any()) {
+      const bool news = base == nullptr || !base->blocks[b].warped.same_cells(out.warped);
+      spdlog::log(news ? spdlog::level::warn : spdlog::level::debug, "{}: block '{}': {}", where,
+                  block.name, describe_warped_cells(out.warped));
+    }
   });
   local.tetrahedralize_s = seconds_since(start);
 

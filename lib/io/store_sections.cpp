@@ -115,6 +115,8 @@ ChunkBuilder encode_step_chunk(const StepProduct& step, const StepProduct& base,
   summary.put<uint64_t>(step.kd_stage1.nodes.size());
   summary.put<uint64_t>(step.kd_stage2.nodes.size());
   summary.put<uint64_t>(step.variables.empty() ? 0 : step.variables[0].patches.size());
+  // Appended after the first layout, so that summaries without it still read (as zeros).
+  for (const StepBlock& block : step.blocks) summary.put(block.warped);
   builder.add(SectionKind::summary, kNoVariable, std::move(summary.bytes()), codec);
 
   ByteWriter positions;
@@ -259,6 +261,8 @@ StepSummary decode_summary(const ChunkFile& chunk, size_t variable_count, Sectio
   s.kd_stage1_nodes = r.get<uint64_t>();
   s.kd_stage2_nodes = r.get<uint64_t>();
   s.amr_patches = r.get<uint64_t>();
+  if (!r.at_end())
+    for (StepSummaryBlock& b : s.blocks) b.warped = r.get<WarpedCellStats>();
   r.expect_end();
   return s;
 }

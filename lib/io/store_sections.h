@@ -29,6 +29,7 @@ struct StepSummaryBlock {
   uint64_t added_tets = 0;
   uint64_t neighbor_changes = 0;
   std::array<uint64_t, 16> cell_type_counts{};
+  WarpedCellStats warped;  // zeros in stores written before hv split warped cells
 };
 
 struct StepSummaryVariable {

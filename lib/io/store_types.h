@@ -14,6 +14,7 @@
 #include "core/math.h"
 #include "kdtree/kd_build.h"
 #include "kernels/step_view.h"
+#include "mesh/warped_cells.h"
 
 namespace hv {
 
@@ -45,6 +46,7 @@ struct StepBlock {
   PositionMode position_mode = PositionMode::explicit_positions;
   RigidTransform transform;     // valid when position_mode is rigid
   double rigid_residual = 0.0;  // max distance of the fit to the source positions
+  WarpedCellStats warped;       // what the tetrahedralization did with warped cells
 };
 
 struct StepVariable {
