@@ -15,6 +15,7 @@
 #include "kdtree/kd_build.h"
 #include "kernels/step_view.h"
 #include "mesh/hybrid_step.h"
+#include "mesh/warped_cells.h"
 #include "store/host_step.h"
 
 namespace hv {
@@ -50,6 +51,7 @@ struct StepBlock {
   // The motion the input declared for the block (preprocessing only; not stored): a later
   // step's transform is its declared motion relative to the base's.
   std::optional<DeclaredMotion> declared_motion;
+  WarpedCellStats warped;       // what the tetrahedralization did with warped cells
 };
 
 struct StepVariable {
