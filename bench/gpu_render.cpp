@@ -75,17 +75,16 @@ int main(int argc, char** argv) {
     configs.push_back({Method::reference, "linear", "per-pass"});
     for (const Config& config : configs) {
       const RenderSettings settings = test::fixture_settings(config.method);
-      Renderer renderer;
-      renderer.use_cuda({config.storage, config.launch});
+      Renderer renderer(parse_device_options("cuda", config.storage, config.launch));
       renderer.set_step(host.view());
-      const Renderer::GpuTimes step_times = renderer.gpu_times();
+      const DeviceTimes step_times = renderer.device_times();
       const CameraView camera = test::fixture_camera(size);
       std::vector<double> kernel_ms, total_ms;
       const int count = config.method == Method::reference ? 2 : frames;
       renderer.render(camera, settings);  // warm-up
       for (int f = 0; f < count; ++f) {
         const FrameImage image = renderer.render(camera, settings);
-        kernel_ms.push_back(renderer.gpu_times().kernel_ms);
+        kernel_ms.push_back(renderer.device_times().kernel_ms);
         total_ms.push_back(image.stats.ms);
       }
       const CameraView small = test::fixture_camera(check_size);
@@ -102,7 +101,7 @@ int main(int argc, char** argv) {
       row["amr_device_bytes"] = step_times.amr_bytes;
       row["kernel_ms_median"] = median(kernel_ms);
       row["frame_ms_median"] = median(total_ms);
-      row["passes"] = renderer.gpu_times().passes;
+      row["passes"] = renderer.device_times().passes;
       row["mse_vs_cpu"] = error;
       out["runs"].push_back(row);
       std::fprintf(stderr,

@@ -159,8 +159,7 @@ nlohmann::json stream_run(const StoreReader& reader, const StepNeeds& needs,
   StepCache cache(loader, StepPriority::for_schedule(schedule, int64_t(reader.step_count())),
                   {.host_capacity = 2 * step_bytes, .device_capacity = 2 * step_bytes},
                   level.get());
-  Renderer renderer;
-  if (gpu) renderer.use_cuda({"texture", "per-pass"});
+  Renderer renderer(gpu ? parse_device_options("cuda", "texture", "per-pass") : DeviceOptions{});
   std::vector<double> wall_ms, render_ms, load_ms, wait_ms;
   const auto run_start = Clock::now();
   for (int f = 0; f < frames; ++f) {
@@ -386,12 +385,12 @@ int main(int argc, char** argv) {
     for (const Config& config : configs) {
       const HostStep& host = config.method == Method::multi_pass ? step_mpm : step_spm;
       const RenderSettings settings = settings_for(config.method);
-      Renderer renderer;
-      if (gpu) renderer.use_cuda({config.storage, config.launch});
+      Renderer renderer(gpu ? parse_device_options("cuda", config.storage, config.launch)
+                            : DeviceOptions{});
       auto start = Clock::now();
       renderer.set_step(host.view());
       const double set_step_ms = ms_since(start);
-      const Renderer::GpuTimes step_times = renderer.gpu_times();
+      const DeviceTimes step_times = renderer.device_times();
       nlohmann::json row{
           {"method", method_name(config.method)},    {"amr_storage", config.storage},
           {"multi_pass_launch", config.launch},      {"set_step_ms", set_step_ms},
@@ -406,12 +405,12 @@ int main(int argc, char** argv) {
       for (int f = 0; f < (full ? frames : 1); ++f) {
         const FrameImage frame = renderer.render(timed_camera, settings);
         frame_ms.push_back(frame.stats.ms);
-        kernel_ms.push_back(renderer.gpu_times().kernel_ms);
+        kernel_ms.push_back(renderer.device_times().kernel_ms);
       }
       row["image"] = full ? image : check_size;
       row["frame_ms_median"] = median(frame_ms);
       row["kernel_ms_median"] = median(kernel_ms);
-      row["passes"] = renderer.gpu_times().passes;
+      row["passes"] = renderer.device_times().passes;
       if (!cpu_images[0].rgba.empty()) {
         const FrameImage small = renderer.render(check_camera, settings);
         const int m = config.method == Method::single_pass  ? 0
@@ -435,8 +434,8 @@ int main(int argc, char** argv) {
               : std::vector<Method>{};
     for (const Method method : swept) {
       const HostStep& host = method == Method::multi_pass ? step_mpm : step_spm;
-      Renderer renderer;
-      if (gpu) renderer.use_cuda({"texture", "per-pass"});
+      Renderer renderer(gpu ? parse_device_options("cuda", "texture", "per-pass")
+                            : DeviceOptions{});
       renderer.set_step(host.view());
       for (const SweepPoint& point : kSweep) {
         RenderSettings settings = settings_for(method);
@@ -450,7 +449,7 @@ int main(int argc, char** argv) {
         std::vector<double> frame_ms, kernel_ms;
         for (int f = 0; f < frames; ++f) {
           frame_ms.push_back(renderer.render(camera, settings).stats.ms);
-          kernel_ms.push_back(renderer.gpu_times().kernel_ms);
+          kernel_ms.push_back(renderer.device_times().kernel_ms);
         }
         nlohmann::json row{{"sweep", point.sweep},
                            {"method", method_name(method)},

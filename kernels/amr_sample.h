@@ -1,6 +1,8 @@
 // Sampling the off-body AMR grid: trilinear interpolation inside one patch (its ghost layer
 // makes that continuous across same-level patch boundaries), central-difference gradients, the
 // per-level ray step (paper 6.2.1), and point location of the finest patch through the KD-tree.
+// Samplers are templated on the AMR storage (render_params.h): the storage is chosen once per
+// launch, never per sample.
 #pragma once
 
 #include <cmath>
@@ -13,29 +15,10 @@
 
 namespace hv {
 
-// Trilinear value at p; positions outside the sample grid clamp to its border.
-HV_HOST_DEVICE inline float amr_sample(const StepView& step, const AmrPatchView& patch,
-                                       const Vec3f& p) {
-#if defined(__CUDA_ARCH__)
-  // The GPU's texture storages (render/cuda/cuda_amr_storage.cu): hardware trilinear filtering at
-  // texel centres, the same clamp to the sample grid as below.
-  if (step.amr_storage != kAmrLinear) {
-    float f[3];
-    for (int axis = 0; axis < 3; ++axis) {
-      const float n = static_cast<float>(patch.dims[axis]);
-      f[axis] =
-          clamp_to((p[axis] - patch.origin[axis]) / patch.spacing[axis], 0.0f, n - 1.0f) + 0.5f;
-    }
-    if (step.amr_storage == kAmrTextureObjects) {
-      return tex3D<float>(static_cast<cudaTextureObject_t>(patch.offset), f[0], f[1], f[2]);
-    }
-    const uint64_t corner = patch.offset;
-    return tex3D<float>(static_cast<cudaTextureObject_t>(step.amr_atlas),
-                        f[0] + static_cast<float>(corner & 0x1fffff),
-                        f[1] + static_cast<float>((corner >> 21) & 0x1fffff),
-                        f[2] + static_cast<float>((corner >> 42) & 0x1fffff));
-  }
-#endif
+// Trilinear value at p from the step's samples; positions outside the sample grid clamp to its
+// border.
+HV_HOST_DEVICE inline float amr_sample_linear(const StepView& step, const AmrPatchView& patch,
+                                              const Vec3f& p) {
   int32_t base[3];
   float frac[3];
   for (int axis = 0; axis < 3; ++axis) {
@@ -50,8 +33,8 @@ HV_HOST_DEVICE inline float amr_sample(const StepView& step, const AmrPatchView&
   const int64_t sx = 1, sy = patch.dims[0], sz = int64_t(patch.dims[0]) * patch.dims[1];
   const int64_t dx = patch.dims[0] > 1 ? sx : 0, dy = patch.dims[1] > 1 ? sy : 0;
   const int64_t dz = patch.dims[2] > 1 ? sz : 0;
-  const float* v =
-      step.amr_values.data() + patch.offset + base[0] * sx + base[1] * sy + int64_t(base[2]) * sz;
+  const float* v = step.amr_values.data() + patch.sample_offset + base[0] * sx + base[1] * sy +
+                   int64_t(base[2]) * sz;
   const float fx = frac[0], fy = frac[1], fz = frac[2];
   const float c00 = v[0] + (v[dx] - v[0]) * fx;
   const float c10 = v[dy] + (v[dy + dx] - v[dy]) * fx;
@@ -62,14 +45,50 @@ HV_HOST_DEVICE inline float amr_sample(const StepView& step, const AmrPatchView&
   return c0 + (c1 - c0) * fz;
 }
 
+// Trilinear value at p in patch `patch_id` from storage S. The texture storages filter in
+// hardware at texel centres, with the same clamp to the sample grid.
+template <AmrStorage S>
+HV_HOST_DEVICE inline float amr_sample(const RenderParams& params, int32_t patch_id,
+                                       const Vec3f& p) {
+  const AmrPatchView& patch = params.step.patches[patch_id];
+  if constexpr (S == AmrStorage::linear) {
+    return amr_sample_linear(params.step, patch, p);
+  } else {
+#if defined(__CUDA_ARCH__)
+    float f[3];
+    for (int axis = 0; axis < 3; ++axis) {
+      const float n = static_cast<float>(patch.dims[axis]);
+      f[axis] =
+          clamp_to((p[axis] - patch.origin[axis]) / patch.spacing[axis], 0.0f, n - 1.0f) + 0.5f;
+    }
+    if constexpr (S == AmrStorage::texture) {
+      return tex3D<float>(
+          static_cast<cudaTextureObject_t>(params.amr_textures.patch_textures[patch_id]), f[0],
+          f[1], f[2]);
+    } else {
+      const AtlasCorner corner = params.amr_textures.atlas_corners[patch_id];
+      return tex3D<float>(static_cast<cudaTextureObject_t>(params.amr_textures.atlas),
+                          f[0] + corner.x, f[1] + corner.y, f[2] + corner.z);
+    }
+#else
+    (void)patch;
+    (void)p;
+    return 0.0f;  // never reached: the texture storages exist only in device code
+#endif
+  }
+}
+
 // Central differences of the trilinear field, one sample spacing either side.
-HV_HOST_DEVICE inline Vec3f amr_gradient(const StepView& step, const AmrPatchView& patch,
+template <AmrStorage S>
+HV_HOST_DEVICE inline Vec3f amr_gradient(const RenderParams& params, int32_t patch_id,
                                          const Vec3f& p) {
+  const AmrPatchView& patch = params.step.patches[patch_id];
   Vec3f g;
   for (int axis = 0; axis < 3; ++axis) {
     Vec3f offset;
     offset[axis] = patch.spacing[axis];
-    g[axis] = (amr_sample(step, patch, p + offset) - amr_sample(step, patch, p - offset)) /
+    g[axis] = (amr_sample<S>(params, patch_id, p + offset) -
+               amr_sample<S>(params, patch_id, p - offset)) /
               (2.0f * patch.spacing[axis]);
   }
   return g;

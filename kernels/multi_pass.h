@@ -33,6 +33,7 @@ struct MultiPassRay {
   PixelStats stats;
 };
 
+template <AmrStorage S>
 HV_HOST_DEVICE inline void multi_pass_begin(const RenderParams& params, int px, int py,
                                             MultiPassRay& state) {
   state = MultiPassRay{};
@@ -52,6 +53,7 @@ HV_HOST_DEVICE inline void multi_pass_begin(const RenderParams& params, int px, 
 }
 
 // One pass: returns true when this ray peeled a layer (another pass is needed).
+template <AmrStorage S>
 HV_HOST_DEVICE inline bool multi_pass_peel(const RenderParams& params, int px, int py,
                                            MultiPassRay& state) {
   if (!state.active) return false;
@@ -66,7 +68,7 @@ HV_HOST_DEVICE inline bool multi_pass_peel(const RenderParams& params, int px, i
     state.active = 0;
     return false;
   }
-  march_amr(params, ray, state.t_current, hit.t, state.acc, state.stats);
+  march_amr<S>(params, ray, state.t_current, hit.t, state.acc, state.stats);
   const StepView& step = params.step;
   const BoundaryTriangle tri = step.boundary[hit.triangle];
   const Tet tet = step.tets[tri.tet];
@@ -91,11 +93,12 @@ HV_HOST_DEVICE inline bool multi_pass_peel(const RenderParams& params, int px, i
   return true;
 }
 
+template <AmrStorage S>
 HV_HOST_DEVICE inline void multi_pass_end(const RenderParams& params, int px, int py,
                                           MultiPassRay& state, Vec4f& rgba, float& depth) {
   const Ray ray = camera_ray(params.camera, px, py);
   if (!is_opaque(state.acc)) {
-    march_amr(params, ray, state.t_current, INFINITY, state.acc, state.stats);
+    march_amr<S>(params, ray, state.t_current, INFINITY, state.acc, state.stats);
   }
   rgba = finish_pixel(params, state.acc);
   depth = finish_depth(params, ray, state.acc);
@@ -103,18 +106,19 @@ HV_HOST_DEVICE inline void multi_pass_end(const RenderParams& params, int px, in
 
 // The whole method for one pixel (the CPU backend; the GPU runs the passes separately).
 // max_layers bounds the peeling (each pass moves t_layer strictly forward).
+template <AmrStorage S>
 HV_HOST_DEVICE inline void multi_pass_pixel(const RenderParams& params, int px, int py, Vec4f& rgba,
                                             float& depth, PixelStats& stats) {
   MultiPassRay state;
-  multi_pass_begin(params, px, py, state);
+  multi_pass_begin<S>(params, px, py, state);
   int32_t passes = 0;
-  while (multi_pass_peel(params, px, py, state)) {
+  while (multi_pass_peel<S>(params, px, py, state)) {
     if (++passes >= params.max_walk_steps) {
       ++state.stats.bound_hits;
       break;
     }
   }
-  multi_pass_end(params, px, py, state, rgba, depth);
+  multi_pass_end<S>(params, px, py, state, rgba, depth);
   stats.nan_samples += state.stats.nan_samples;
   stats.steps += state.stats.steps;
   stats.bound_hits += state.stats.bound_hits;

@@ -31,18 +31,19 @@ struct LeafMarch {
 
 // The shading terms of an AMR sample (its gradient is six more samples, so the march takes
 // them only for the ends of segments that can show).
-HV_HOST_DEVICE inline ShadeTerms amr_shade(const RenderParams& params, const AmrPatchView& patch,
+template <AmrStorage S>
+HV_HOST_DEVICE inline ShadeTerms amr_shade(const RenderParams& params, int32_t patch,
                                            const Vec3f& p, const Vec3f& ray_dir) {
   if (params.shade.enabled == 0) return ShadeTerms{};
-  return shade_terms(params.shade, amr_gradient(params.step, patch, p), ray_dir);
+  return shade_terms(params.shade, amr_gradient<S>(params, patch, p), ray_dir);
 }
 
 // The previous sample's shading terms, computed now if the march skipped them.
+template <AmrStorage S>
 HV_HOST_DEVICE inline const ShadeTerms& prev_shade(const RenderParams& params, const Ray& ray,
                                                    LeafMarch& m) {
   if (!m.sh_prev_ready) {
-    m.sh_prev =
-        amr_shade(params, params.step.patches[m.patch], ray.origin + ray.dir * m.t_prev, ray.dir);
+    m.sh_prev = amr_shade<S>(params, m.patch, ray.origin + ray.dir * m.t_prev, ray.dir);
     m.sh_prev_ready = 1;
   }
   return m.sh_prev;
@@ -51,6 +52,7 @@ HV_HOST_DEVICE inline const ShadeTerms& prev_shade(const RenderParams& params, c
 // Marches the leaf over [t_near, t_far]. When start_tet >= 0, sample points at or after
 // probe_from are first located in the near-body grid, and the march stops at the first one
 // inside, leaving the segment that ends there to the caller (it knows where the grid begins).
+template <AmrStorage S>
 HV_HOST_DEVICE inline LeafMarch march_leaf(const RenderParams& params, const Ray& ray, int32_t leaf,
                                            float t_near, float t_far, int32_t start_tet,
                                            float probe_from, RayAccum& acc, PixelStats& stats) {
@@ -77,17 +79,16 @@ HV_HOST_DEVICE inline LeafMarch march_leaf(const RenderParams& params, const Ray
       }
     }
     if (m.patch >= 0) {
-      const AmrPatchView& patch = step.patches[m.patch];
-      const float s = amr_sample(step, patch, p);
+      const float s = amr_sample<S>(params, m.patch, p);
       ShadeTerms sh;
       int32_t sh_ready = 0;
       if (m.has_prev) {
         ++stats.steps;
         // A clear segment adds nothing: its ends are shaded only if a later segment shows.
         if (!segment_clear(params.tf, m.s_prev, s)) {
-          sh = amr_shade(params, patch, p, ray.dir);
+          sh = amr_shade<S>(params, m.patch, p, ray.dir);
           sh_ready = 1;
-          if (!integrate_segment(params, m.s_prev, s, prev_shade(params, ray, m), sh, m.t_prev,
+          if (!integrate_segment(params, m.s_prev, s, prev_shade<S>(params, ray, m), sh, m.t_prev,
                                  t - m.t_prev, acc)) {
             ++stats.nan_samples;
           }
@@ -109,6 +110,7 @@ HV_HOST_DEVICE inline LeafMarch march_leaf(const RenderParams& params, const Ray
 }
 
 // Integrates the AMR grid alone over [t_a, t_b] (multi-pass: between near-body layers).
+template <AmrStorage S>
 HV_HOST_DEVICE inline void march_amr(const RenderParams& params, const Ray& ray, float t_a,
                                      float t_b, RayAccum& acc, PixelStats& stats) {
   const StepView& step = params.step;
@@ -121,7 +123,7 @@ HV_HOST_DEVICE inline void march_amr(const RenderParams& params, const Ray& ray,
   float tn, tf;
   for (int32_t n = 0; n < params.max_walk_steps; ++n) {
     if (!kd_next_leaf(step.kd_nodes, ray, trav, leaf, tn, tf)) return;
-    march_leaf(params, ray, leaf, tn, tf, -1, INFINITY, acc, stats);
+    march_leaf<S>(params, ray, leaf, tn, tf, -1, INFINITY, acc, stats);
     if (is_opaque(acc)) return;
   }
   ++stats.bound_hits;

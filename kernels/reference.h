@@ -21,6 +21,7 @@ namespace hv {
 
 // Scalar and gradient at p; false where no grid covers p. An AMR value in a clear range of the
 // transfer function (segment_clear) shows nothing, so its gradient is left zero.
+template <AmrStorage S>
 HV_HOST_DEVICE inline bool sample_exact(const RenderParams& params, const Vec3f& p, float& value,
                                         Vec3f& gradient) {
   const StepView& step = params.step;
@@ -31,14 +32,15 @@ HV_HOST_DEVICE inline bool sample_exact(const RenderParams& params, const Vec3f&
   }
   const int32_t patch = amr_patch_at(step, p);
   if (patch < 0) return false;
-  value = amr_sample(step, step.patches[patch], p);
+  value = amr_sample<S>(params, patch, p);
   gradient = params.shade.enabled && !segment_clear(params.tf, value, value)
-                 ? amr_gradient(step, step.patches[patch], p)
+                 ? amr_gradient<S>(params, patch, p)
                  : Vec3f{};
   return true;
 }
 
 // Uniform steps over the domain box (which holds the near-body grid too).
+template <AmrStorage S>
 HV_HOST_DEVICE inline void reference_pixel(const RenderParams& params, int px, int py, Vec4f& rgba,
                                            float& depth, PixelStats& stats) {
   const Ray ray = camera_ray(params.camera, px, py);
@@ -59,7 +61,7 @@ HV_HOST_DEVICE inline void reference_pixel(const RenderParams& params, int px, i
       const Vec3f p = ray.origin + ray.dir * (ta + 0.5f * len);
       float s;
       Vec3f g;
-      if (!sample_exact(params, p, s, g)) continue;
+      if (!sample_exact<S>(params, p, s, g)) continue;
       ++stats.steps;
       if (!std::isfinite(s)) {
         ++stats.nan_samples;

@@ -15,6 +15,33 @@
 
 namespace hv {
 
+// The three ray casting methods (docs/rendering.md); every entry point is templated on it.
+enum class Method : int32_t {
+  single_pass,  // Algorithm 2: hybrid KD-tree traversal with cell location (needs KD stage 2)
+  multi_pass,   // Algorithm 3: peel the near-body boundary layers, AMR between them
+  reference,    // exact point location, tiny uniform steps, no pre-integration (ground truth)
+};
+
+// Where the AMR samples are read from (paper section 7, Table 3): the step's amr_values by
+// software trilinear interpolation (the CPU; the GPU's `linear`), one CUDA texture object per
+// patch, or one packed 3D texture atlas with a one-texel gutter; the last two filter in
+// hardware and exist only on the GPU. Every function that samples the AMR is templated on it, so
+// no sample tests the storage.
+enum class AmrStorage : int32_t { linear, texture, packed };
+
+// A patch's corner in the packed atlas, in texels (exact: atlas sides stay below 2^21).
+struct AtlasCorner {
+  float x, y, z;
+};
+
+// The texture storages' device data (empty for linear): per patch its texture object, or its
+// atlas corner and the one atlas object.
+struct AmrTextures {
+  Span<const uint64_t> patch_textures;    // AmrStorage::texture, index-parallel to step.patches
+  Span<const AtlasCorner> atlas_corners;  // AmrStorage::packed, index-parallel to step.patches
+  uint64_t atlas = 0;                     // AmrStorage::packed: the atlas texture object
+};
+
 // Transfer function as a table of `entries` evenly spaced over [tf_min, tf_min + (count-1) /
 // scale]: entry i = (r, g, b, extinction per unit length) at scalar tf_min + i / scale, linear
 // in between, clamped outside. `scale` = (count - 1) / (tf_max - tf_min).
@@ -50,6 +77,7 @@ static_assert(sizeof(BvhNode) == 32);
 
 struct RenderParams {
   StepView step;
+  AmrTextures amr_textures;  // the GPU's texture storages of step's AMR samples
   CameraView camera;
   TfView tf;
   ShadeParams shade;

@@ -21,6 +21,7 @@
 
 namespace hv {
 
+template <AmrStorage S>
 HV_HOST_DEVICE inline void single_pass_pixel(const RenderParams& params, int px, int py,
                                              Vec4f& rgba, float& depth, PixelStats& stats) {
   const StepView& step = params.step;
@@ -39,7 +40,7 @@ HV_HOST_DEVICE inline void single_pass_pixel(const RenderParams& params, int px,
     for (; n < params.max_walk_steps; ++n) {
       if (!kd_next_leaf(step.kd_nodes, ray, trav, leaf, tn, tf)) break;
       const int32_t start_tet = step.has_near_body() ? step.kd_nodes[leaf].child_or_tet : -1;
-      LeafMarch m = march_leaf(params, ray, leaf, tn, tf, start_tet, probe_from, acc, stats);
+      LeafMarch m = march_leaf<S>(params, ray, leaf, tn, tf, start_tet, probe_from, acc, stats);
       if (is_opaque(acc)) break;
       if (m.cell < 0) continue;
       // Walk back from the located point to where the ray entered the grid (at most to the
@@ -61,14 +62,13 @@ HV_HOST_DEVICE inline void single_pass_pixel(const RenderParams& params, int px,
         tet_point_values(step, bw.tet, ray.origin + ray.dir * t_entry, s_entry, g_entry);
       }
       if (m.has_prev && m.patch >= 0 && t_entry > m.t_prev) {
-        const AmrPatchView& patch = step.patches[m.patch];
         const Vec3f pe = ray.origin + ray.dir * t_entry;
-        const float s = amr_sample(step, patch, pe);
+        const float s = amr_sample<S>(params, m.patch, pe);
         ++stats.steps;
         if (!segment_clear(params.tf, m.s_prev, s) &&
-            !integrate_segment(params, m.s_prev, s, prev_shade(params, ray, m),
-                               amr_shade(params, patch, pe, ray.dir), m.t_prev, t_entry - m.t_prev,
-                               acc)) {
+            !integrate_segment(params, m.s_prev, s, prev_shade<S>(params, ray, m),
+                               amr_shade<S>(params, m.patch, pe, ray.dir), m.t_prev,
+                               t_entry - m.t_prev, acc)) {
           ++stats.nan_samples;
         }
       }

@@ -61,27 +61,19 @@ static_assert(offsetof(KdNode, axis_and_patch) == 4);
 static_assert(offsetof(KdNode, child_or_tet) == 8);
 
 // One AMR patch as a grid of samples, ghost layers included. Sample (i, j, k) lies at
-// origin + (i, j, k) * spacing and is amr_values[offset + i + dims[0] * (j + dims[1] * k)].
-// `bounds` is the world box of the patch's own cells (what the KD-tree leaf points at).
+// origin + (i, j, k) * spacing and is amr_values[sample_offset + i + dims[0] * (j + dims[1] * k)].
+// `bounds` is the world box of the patch's own cells (what the KD-tree leaf points at). Stored
+// as is in the store's amr_patches section (72 bytes; docs/store-format.md).
 struct AmrPatchView {
   Vec3f origin;
   Vec3f spacing;
   Box3f bounds;
   int32_t dims[3];
   int32_t level;
-  uint64_t offset;
+  uint64_t sample_offset;
 };
 static_assert(std::is_trivially_copyable_v<AmrPatchView>);
-
-// How the AMR samples are stored where the ray code reads them. The CPU reads amr_values
-// (linear); the CUDA backend may instead put each patch in a texture object (its device patch
-// table then holds the object in AmrPatchView::offset) or all patches in one packed 3D texture
-// atlas with gutters (offset then holds the patch's atlas corner, 21 bits per axis, x lowest).
-enum AmrStorage : int32_t {
-  kAmrLinear = 0,
-  kAmrTextureObjects = 1,
-  kAmrPackedAtlas = 2,
-};
+static_assert(sizeof(AmrPatchView) == 72);
 
 // The arrays of a step, in layout order, as X(name, element type). This list is the only one:
 // StepView's spans, StepArrays' vectors (a step built in code), the packed layout of a HostStep
@@ -130,9 +122,6 @@ struct StepView : StepScalars {
 #define HV_STEP_VIEW_SPAN(name, type) Span<const type> name;
   HV_STEP_ARRAYS(HV_STEP_VIEW_SPAN)
 #undef HV_STEP_VIEW_SPAN
-  int32_t amr_storage = kAmrLinear;  // device copies only; see AmrStorage
-  uint64_t amr_atlas = 0;            // kAmrPackedAtlas: the atlas texture object
-
   HV_HOST_DEVICE bool has_near_body() const {
     return !tets.empty();
   }

@@ -144,7 +144,7 @@ inline void add_patch(StepArrays& step, const Box3f& bounds, int level, float h,
   for (int axis = 0; axis < 3; ++axis)
     patch.dims[axis] =
         static_cast<int32_t>(std::lround((bounds.hi[axis] - bounds.lo[axis]) / h)) + 3;
-  patch.offset = step.amr_values.size();
+  patch.sample_offset = step.amr_values.size();
   for (int k = 0; k < patch.dims[2]; ++k)
     for (int j = 0; j < patch.dims[1]; ++j)
       for (int i = 0; i < patch.dims[0]; ++i)

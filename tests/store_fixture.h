@@ -132,7 +132,7 @@ inline StepVariable make_variable(const std::vector<StepBlock>& blocks, double p
     patch.bounds.hi = patch.origin + Vec3f(1, 1, 1);
     patch.dims[0] = patch.dims[1] = patch.dims[2] = 3;
     patch.level = level;
-    patch.offset = var.amr_values.size();
+    patch.sample_offset = var.amr_values.size();
     var.patches.push_back(patch);
     for (int s = 0; s < 27; ++s) var.amr_values.push_back(float(level * 100 + s + phase));
   }

@@ -166,7 +166,7 @@ TEST_CASE("a slice of a linear field has the expected pixels", "[inspect]") {
   patch.bounds.lo = Vec3f(2, 0, 0);
   patch.bounds.hi = Vec3f(4, 2, 2);
   patch.dims[0] = patch.dims[1] = patch.dims[2] = 5;
-  patch.offset = 0;
+  patch.sample_offset = 0;
   var.patches = {patch};
   for (int k = 0; k < 5; ++k)
     for (int j = 0; j < 5; ++j)

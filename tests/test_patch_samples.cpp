@@ -31,7 +31,7 @@ float sample(const AmrPatchView& view, const std::vector<float>& values, const V
       idx[a] = base[a] + bit;
       w *= bit ? t[a] : 1.0f - t[a];
     }
-    sum += w * values[view.offset + static_cast<uint64_t>(idx[0]) +
+    sum += w * values[view.sample_offset + static_cast<uint64_t>(idx[0]) +
                       static_cast<uint64_t>(view.dims[0]) *
                           (static_cast<uint64_t>(idx[1]) +
                            static_cast<uint64_t>(view.dims[1]) * static_cast<uint64_t>(idx[2]))];
@@ -60,7 +60,7 @@ void fill_cells(const AmrHierarchy& amr, AmrPatch& patch, const std::string& nam
 }
 
 float at(const AmrPatchView& view, const std::vector<float>& values, int i, int j, int k) {
-  return values[view.offset + static_cast<uint64_t>(i + view.dims[0] * (j + view.dims[1] * k))];
+  return values[view.sample_offset + static_cast<uint64_t>(i + view.dims[0] * (j + view.dims[1] * k))];
 }
 
 }  // namespace
@@ -76,8 +76,8 @@ TEST_CASE("the patch table follows the AmrPatchView contract", "[patch_samples]"
   REQUIRE(cells[0].dims[0] == 6);
   REQUIRE(cells[0].dims[1] == 4);
   REQUIRE(cells[0].dims[2] == 5);
-  REQUIRE(cells[0].offset == 0);
-  REQUIRE(cells[1].offset == 6 * 4 * 5);
+  REQUIRE(cells[0].sample_offset == 0);
+  REQUIRE(cells[1].sample_offset == 6 * 4 * 5);
   REQUIRE(cells[1].level == 1);
   REQUIRE(cells[1].spacing == Vec3f(0.25f, 0.125f, 0.5f));
   // Sample (1, 1, 1) is the first own cell's centre.
@@ -92,7 +92,7 @@ TEST_CASE("the patch table follows the AmrPatchView contract", "[patch_samples]"
   REQUIRE(points[0].dims[2] == 4);
   REQUIRE(points[0].origin == Vec3f(-1, 0, 2));
   REQUIRE(points[1].origin == Vec3f(-0.5f, 0.0f, 2.0f));
-  REQUIRE(points[1].offset == 5 * 3 * 4);
+  REQUIRE(points[1].sample_offset == 5 * 3 * 4);
 }
 
 TEST_CASE("sampling is continuous across same-level patch boundaries", "[patch_samples]") {
@@ -106,7 +106,7 @@ TEST_CASE("sampling is continuous across same-level patch boundaries", "[patch_s
     fill_cells(amr, patch, "q", [&](const Vec3d&, const Vec3i&) { return noise(rng); });
   const auto layout = layout_patches(amr, Association::cell);
   const auto values = gather_patch_samples(amr, layout, "q");
-  REQUIRE(values.size() == layout.back().offset + 10 * 4 * 6);
+  REQUIRE(values.size() == layout.back().sample_offset + 10 * 4 * 6);
 
   std::uniform_real_distribution<float> unit(0.0f, 1.0f);
   for (int trial = 0; trial < 200; ++trial) {

@@ -86,15 +86,15 @@ FrameLoopOptions options_for(const fs::path& dir, std::vector<int64_t> schedule)
 }
 
 // Records the schedule it is given, then reads like DirectStepSource.
-class ScheduleRecorder final : public StepSource {
+class ScheduleRecorder final : public FrameStepSource {
  public:
-  explicit ScheduleRecorder(StepSource& inner) : inner_(inner) {}
+  explicit ScheduleRecorder(FrameStepSource& inner) : inner_(inner) {}
   void set_schedule(const std::vector<int64_t>& schedule) override { seen = schedule; }
   AcquiredStep acquire(int64_t frame, int64_t step) override { return inner_.acquire(frame, step); }
   std::vector<int64_t> seen;
 
  private:
-  StepSource& inner_;
+  FrameStepSource& inner_;
 };
 
 DirectStepSource counting_source(std::map<int64_t, int>& loads, std::vector<int64_t> broken = {}) {

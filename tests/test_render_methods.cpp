@@ -7,8 +7,7 @@
 #include <vector>
 
 #include "core/error.h"
-#include "kernels/multi_pass.h"
-#include "render/cpu_backend.h"
+#include "render/backend.h"
 #include "render_fixtures.h"
 
 using namespace hv;
@@ -274,34 +273,39 @@ TEST_CASE("renders are deterministic and settings are validated", "[render][meth
 
 TEST_CASE("multi-pass run pass by pass over the image (as the GPU launches it) equals the CPU",
           "[render][methods]") {
+  // The frame driver's per-pass launch (every pixel peels one layer per pass, the paper's
+  // structure and the GPU's default) against the CPU's default, each pixel's whole loop at once.
   const StepArrays step = hybrid_fixture();
-  Renderer renderer;
-  renderer.set_step(step.view());
   const CameraView cam = hybrid_camera(24);
   const RenderSettings settings = hybrid_settings(Method::multi_pass);
-  const FrameImage cpu = renderer.render(cam, settings);
-  const PreparedFrame frame = renderer.prepare(cam, settings);
-  const size_t n = size_t(cam.width) * cam.height;
-  std::vector<MultiPassRay> rays(n);
-  for (size_t i = 0; i < n; ++i) {
-    multi_pass_begin(frame.params, int(i % cam.width), int(i / cam.width), rays[i]);
+  Renderer whole;
+  whole.set_step(step.view());
+  const FrameImage cpu = whole.render(cam, settings);
+  Renderer per_pass(DeviceOptions{Device::cpu, std::nullopt, MultiPassLaunch::per_pass});
+  per_pass.set_step(step.view());
+  const FrameImage passes = per_pass.render(cam, settings);
+  CHECK(passes.stats.max_layers >= 2);  // the two overlapping blocks are two layers somewhere
+  CHECK(passes.stats.steps == cpu.stats.steps);
+  CHECK(passes.stats.bound_hits == 0);
+  REQUIRE(passes.rgba.size() == cpu.rgba.size());
+  size_t differ = 0;
+  for (size_t i = 0; i < cpu.rgba.size(); ++i) {
+    const bool same_depth = passes.depth[i] == cpu.depth[i] ||
+                            (std::isinf(passes.depth[i]) && std::isinf(cpu.depth[i]));
+    if (!(passes.rgba[i] == cpu.rgba[i]) || !same_depth) ++differ;
   }
-  int passes = 0;
-  for (;; ++passes) {
-    int peeled = 0;
-    for (size_t i = 0; i < n; ++i) {
-      peeled += multi_pass_peel(frame.params, int(i % cam.width), int(i / cam.width), rays[i]);
-    }
-    if (peeled == 0) break;
-  }
-  CHECK(passes >= 2);  // the two overlapping blocks are two layers somewhere
-  for (size_t i = 0; i < n; ++i) {
-    Vec4f rgba;
-    float depth;
-    multi_pass_end(frame.params, int(i % cam.width), int(i / cam.width), rays[i], rgba, depth);
-    REQUIRE(rgba == cpu.rgba[i]);
-    REQUIRE((depth == cpu.depth[i] || (std::isinf(depth) && std::isinf(cpu.depth[i]))));
-  }
+  CHECK(differ == 0);
+
+  // The peel bound counts the same rays as bound hits in both launches.
+  RenderParams bounded = whole.prepare(cam, settings).params;
+  bounded.max_walk_steps = 1;  // every ray that peels a layer reaches the bound
+  FrameImage a, b;
+  make_cpu_backend({Device::cpu, std::nullopt, MultiPassLaunch::one_kernel})
+      ->render(bounded, Method::multi_pass, a);
+  make_cpu_backend({Device::cpu, std::nullopt, MultiPassLaunch::per_pass})
+      ->render(bounded, Method::multi_pass, b);
+  CHECK(a.stats.bound_hits > 0);
+  CHECK(b.stats.bound_hits == a.stats.bound_hits);
 }
 
 TEST_CASE("skipping the shading of clear AMR segments changes no pixel", "[render][methods]") {
@@ -324,11 +328,12 @@ TEST_CASE("skipping the shading of clear AMR segments changes no pixel", "[rende
       REQUIRE(frame.params.tf.clear_below == 6.0f);   // entries 0..6: values up to 0.3
       REQUIRE(frame.params.tf.clear_above == 16.0f);  // entries 16..20: values from 0.8
       FrameImage skipped, shaded;
-      render_cpu(frame.params, method, skipped);
+      const std::unique_ptr<Backend> cpu = make_cpu_backend({});
+      cpu->render(frame.params, method, skipped);
       RenderParams every = frame.params;
       every.tf.clear_below = TfView{}.clear_below;
       every.tf.clear_above = TfView{}.clear_above;
-      render_cpu(every, method, shaded);
+      cpu->render(every, method, shaded);
       REQUIRE(skipped.rgba.size() == shaded.rgba.size());
       size_t covered = 0, differ = 0;
       for (size_t i = 0; i < skipped.rgba.size(); ++i) {

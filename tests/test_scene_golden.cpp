@@ -94,7 +94,7 @@ void check_golden(const std::string& name, Method method) {
   scene.method = method;
   const StepArrays fixture = test::hybrid_fixture();
   DirectStepSource source([&](int64_t, uint64_t&) { return pack(fixture); });
-  std::unique_ptr<FrameRenderer> renderer = make_cpu_frame_renderer();
+  std::unique_ptr<FrameRenderer> renderer = std::make_unique<Renderer>();
 
   const fs::path out = fs::path(HV_TEST_BINARY_DIR) / "test_out" / "golden";
   fs::create_directories(out);

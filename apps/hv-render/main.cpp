@@ -15,10 +15,10 @@
 #include "core/cli.h"
 #include "core/error.h"
 #include "core/parse.h"
-#include "store/store_reader.h"
 #include "render/cached_step_source.h"
 #include "render/frame_loop.h"
 #include "render/scene.h"
+#include "store/store_reader.h"
 #include "stream/cuda_device_level.h"
 #include "stream/store_loader.h"
 
@@ -36,7 +36,8 @@ struct RenderOptions {
   std::string stats;
   bool force = false;
   std::string device = "cpu";
-  hv::GpuOptions gpu;
+  std::string amr_storage;        // the backend's default when empty
+  std::string multi_pass_launch;  // the backend's default when empty
   std::string host_cache;
   std::string gpu_cache;
 };
@@ -68,9 +69,11 @@ int render(const RenderOptions& opt, const hv::CommonOptions& common) {
   }
   if (!opt.field.empty()) scene.field = opt.field;
   hv::check_frame_pattern(opt.output);
+  const hv::DeviceOptions device =
+      hv::parse_device_options(opt.device, opt.amr_storage, opt.multi_pass_launch);
+  const bool cuda = device.device == hv::Device::cuda;
   // The backend first, so that a machine without a GPU says so before any work is done.
-  std::unique_ptr<hv::FrameRenderer> renderer =
-      opt.device == "cuda" ? hv::make_cuda_frame_renderer(opt.gpu) : hv::make_cpu_frame_renderer();
+  hv::Renderer renderer(device);
 
   const hv::StoreReader reader = hv::StoreReader::open(opt.store);
   const hv::Manifest& manifest = reader.manifest();
@@ -128,7 +131,7 @@ int render(const RenderOptions& opt, const hv::CommonOptions& common) {
   // into the GPU level (L1), whose copies the kernels read.
   hv::CacheSettings cache;
   std::unique_ptr<hv::DeviceLevel> gpu_level;
-  if (opt.device == "cuda") {
+  if (cuda) {
     std::string why;
     gpu_level = hv::make_cuda_device_level(&why);
     if (!gpu_level) hv::fail(hv::ExitCode::runtime, "--device cuda: {}", why);
@@ -136,15 +139,15 @@ int render(const RenderOptions& opt, const hv::CommonOptions& common) {
   }
   cache.host_capacity = cache_capacity(opt.host_cache, "--host-cache");
   cache.device_capacity = cache_capacity(opt.gpu_cache, "--gpu-cache");
-  if (cache.device_capacity != 0 && opt.device != "cuda")
+  if (cache.device_capacity != 0 && !cuda)
     spdlog::warn("--gpu-cache has no effect with --device {}", opt.device);
   hv::CachedStepSource source(hv::make_store_loader(reader, needs), step_count, cache);
 
   spdlog::info("{}: {} frames of {} ({} steps listed, {}), {}x{}, method {}, field {}", opt.store,
                loop.schedule.size(), scene.source, steps.size(),
                hv::step_mode_name(scene.step_mode), scene.width, scene.height,
-               hv::method_option_name(scene.method), field);
-  const hv::FrameLoopResult result = hv::run_frame_loop(scene, loop, source, *renderer);
+               hv::method_name(scene.method), field);
+  const hv::FrameLoopResult result = hv::run_frame_loop(scene, loop, source, renderer);
   if (!opt.stats.empty()) hv::write_frame_stats(opt.stats, scene, loop, result, opt.store);
   spdlog::info("{} rendered, {} kept, {} failed in {:.2f} s", result.rendered, result.skipped,
                result.failed, result.total_s);
@@ -208,21 +211,18 @@ int main(int argc, char** argv) {
   app.add_option("--frames", opt.frames,
                  "Store steps to show, in order (0-263:2, 1,4,9); default all. Output frame i "
                  "shows the i-th and is numbered i");
-  app.add_option("--method", opt.method, "single, multi or reference (overrides the scene)")
-      ->check(CLI::IsMember({"single", "multi", "reference"}));
+  app.add_option("--method", opt.method, "single, multi or reference (overrides the scene)");
   app.add_option("--size", opt.size, "Image size WxH (overrides the scene), e.g. 1024x1024");
   app.add_option("--field", opt.field, "Variable to render (overrides the scene)");
   app.add_option("--stats", opt.stats, "Write per-frame times, steps and bytes read as JSON");
   app.add_flag("--force", opt.force, "Overwrite existing frames (default: keep them)");
-  app.add_option("--device", opt.device, "cpu, or cuda when built with the CUDA backend")
-      ->check(CLI::IsMember({"cpu", "cuda"}));
-  app.add_option("--amr-storage", opt.gpu.amr_storage,
-                 "GPU storage of the AMR samples: texture (one per patch), packed (one atlas), "
-                 "linear (as on the CPU)")
-      ->check(CLI::IsMember({"texture", "packed", "linear"}));
-  app.add_option("--multi-pass-launch", opt.gpu.multi_pass_launch,
-                 "GPU multi-pass: per-pass (one launch per peel) or one-kernel")
-      ->check(CLI::IsMember({"per-pass", "one-kernel"}));
+  app.add_option("--device", opt.device, "cpu, or cuda when built with the CUDA backend");
+  app.add_option("--amr-storage", opt.amr_storage,
+                 "GPU storage of the AMR samples: texture (one per patch; the default), packed "
+                 "(one atlas), linear (as on the CPU)");
+  app.add_option("--multi-pass-launch", opt.multi_pass_launch,
+                 "Multi-pass: per-pass (one launch per peel; the GPU's default) or one-kernel "
+                 "(each pixel's whole loop; the CPU's default)");
   app.add_option("--host-cache", opt.host_cache,
                  "Host memory for cached steps (8GiB, 512MiB); default half the free memory");
   app.add_option("--gpu-cache", opt.gpu_cache,

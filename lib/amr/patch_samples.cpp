@@ -222,7 +222,7 @@ std::vector<AmrPatchView> layout_patches(const AmrHierarchy& amr, Association as
     view.bounds.hi = Vec3f(bounds.hi);
     view.spacing = Vec3f(h);
     view.level = patch.level;
-    view.offset = offset;
+    view.sample_offset = offset;
     const auto cells = patch.box.cell_dims();
     const bool empty = patch.box.empty();
     if (association == Association::cell) {
@@ -277,13 +277,13 @@ std::vector<float> gather_patch_samples(const AmrHierarchy& amr,
     data[p] = array->values.data();
   }
 
-  const uint64_t total = layout.empty() ? 0 : layout.back().offset + sample_count(layout.back());
+  const uint64_t total = layout.empty() ? 0 : layout.back().sample_offset + sample_count(layout.back());
   std::vector<float> samples(total);
 
   if (association == Association::point) {
     for (size_t p = 0; p < amr.patches.size(); ++p)
       std::copy(data[p], data[p] + sample_count(layout[p]),
-                samples.begin() + static_cast<int64_t>(layout[p].offset));
+                samples.begin() + static_cast<int64_t>(layout[p].sample_offset));
     return samples;
   }
 
@@ -293,7 +293,7 @@ std::vector<float> gather_patch_samples(const AmrHierarchy& amr,
     const AmrPatch& patch = amr.patches[p];
     const AmrPatchView& view = layout[p];
     const int32_t cells[3] = {view.dims[0] - 2, view.dims[1] - 2, view.dims[2] - 2};
-    float* out = samples.data() + view.offset;
+    float* out = samples.data() + view.sample_offset;
     CellLookup::Hint hint = lookup.make_hint();
     for (int32_t k = 0; k < view.dims[2]; ++k)
       for (int32_t j = 0; j < view.dims[1]; ++j)

@@ -45,7 +45,7 @@ float sample_patch(const StepView& step, const AmrPatchView& patch, const Vec3f&
     i = std::min(i, patch.dims[0] - 1);
     j = std::min(j, patch.dims[1] - 1);
     k = std::min(k, patch.dims[2] - 1);
-    return step.amr_values[patch.offset + uint64_t(i) +
+    return step.amr_values[patch.sample_offset + uint64_t(i) +
                            uint64_t(patch.dims[0]) * (uint64_t(j) + uint64_t(patch.dims[1]) * k)];
   };
   float result = 0.0f;

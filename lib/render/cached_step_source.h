@@ -1,4 +1,4 @@
-// The frame loop's StepSource over the three-level cache (lib/stream/step_cache.h): the loop's
+// The frame loop's FrameStepSource over the three-level cache (lib/stream/step_cache.h): the loop's
 // schedule becomes the cache's priority, so the cache thread reads (and, with a GPU level,
 // uploads) exactly the steps the next frames need while the current frame renders. Frames the
 // loop will skip (their files exist) are marked kSkippedFrame and cost nothing.
@@ -20,7 +20,7 @@ struct CacheSettings {
   DeviceLevel* device = nullptr;  // the GPU level (CUDA backend), null for the CPU backend
 };
 
-class CachedStepSource final : public StepSource {
+class CachedStepSource final : public FrameStepSource {
  public:
   CachedStepSource(StepLoader loader, int64_t step_count, CacheSettings settings);
   // Starts the cache (and its thread) for this schedule.

@@ -172,7 +172,7 @@ ExitCode FrameLoopResult::exit_code() const {
 }
 
 FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& options,
-                               StepSource& source, FrameRenderer& renderer) {
+                               FrameStepSource& source, FrameRenderer& renderer) {
   check_frame_pattern(options.output_pattern);
   // SIGINT/SIGTERM are checked between frames: what counts is a signal during this run.
   std::optional<InterruptGuard> interrupts;
@@ -360,7 +360,7 @@ void write_frame_stats(const std::string& path, const Scene& scene, const FrameL
       {"store", store},
       {"scene", scene.source},
       {"field", options.field},
-      {"method", method_option_name(scene.method)},
+      {"method", method_name(scene.method)},
       {"width", scene.width},
       {"height", scene.height},
       {"output", options.output_pattern},

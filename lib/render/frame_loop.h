@@ -5,9 +5,9 @@
 // says which frames failed, and --stats JSON lists them (exit 5, DESIGN.md "Interfaces").
 //
 // Two small interfaces keep the loop independent of where steps and pixels come from:
-// StepSource (today direct reads from the store; the cache hierarchy of issue 6 replaces it,
-// taking the whole schedule up front so that it can prefetch exactly what comes next) and
-// FrameRenderer (the CPU Renderer; the CUDA backend is another implementation).
+// FrameStepSource (direct reads from the store, or the cache hierarchy, which takes the whole
+// schedule up front so that it can prefetch exactly what comes next) and FrameRenderer
+// (render/renderer.h: the Renderer on either backend, or a test's fake).
 #pragma once
 
 #include <cstdint>
@@ -18,9 +18,9 @@
 #include <vector>
 
 #include "core/error.h"
-#include "store/host_step.h"
 #include "render/renderer.h"
 #include "render/scene.h"
+#include "store/host_step.h"
 #include "stream/interrupt.h"
 #include "stream/step_cache.h"
 
@@ -39,9 +39,9 @@ struct AcquiredStep {
   std::optional<StepLoadStats> cache;
 };
 
-class StepSource {
+class FrameStepSource {
  public:
-  virtual ~StepSource() = default;
+  virtual ~FrameStepSource() = default;
   // Called once before the loop: output frame i shows step schedule[i], or nothing is needed
   // for it (its files exist) when schedule[i] is kSkippedFrame (-1, stream/step_priority.h).
   virtual void set_schedule(const std::vector<int64_t>& schedule) { (void)schedule; }
@@ -52,7 +52,7 @@ class StepSource {
 
 // Reads each step through `load` when the frame's step differs from the one held (so that a
 // run of frames on one step, as with clamp, reads it once). No prefetch.
-class DirectStepSource final : public StepSource {
+class DirectStepSource final : public FrameStepSource {
  public:
   // Reads step `step`; adds the bytes it read to `bytes_read`. Throws hv::Error on failure.
   using Loader = std::function<HostStep(int64_t step, uint64_t& bytes_read)>;
@@ -63,21 +63,6 @@ class DirectStepSource final : public StepSource {
   Loader load_;
   std::shared_ptr<const HostStep> held_;
 };
-
-class FrameRenderer {
- public:
-  virtual ~FrameRenderer() = default;
-  // `device_copy`: the step already in GPU memory (null when there is none); a CPU renderer
-  // ignores it.
-  virtual void set_step(const StepView& step, const StepView* device_copy) = 0;
-  virtual FrameImage render(const CameraView& camera, const RenderSettings& settings) = 0;
-};
-
-// The CPU backend (lib/render/renderer.h).
-std::unique_ptr<FrameRenderer> make_cpu_frame_renderer();
-// The CUDA backend (lib/render/frame_loop_gpu.cpp); throws Error(usage) without CUDA in the
-// build and Error(runtime) without a GPU.
-std::unique_ptr<FrameRenderer> make_cuda_frame_renderer(const GpuOptions& options = {});
 
 // "frames/f.%04d.exr" with one printf integer conversion (%d, %4d, %04d; %% is a literal %).
 // Throws hv::Error(usage) naming the pattern when it has none or more than one.
@@ -137,7 +122,7 @@ struct FrameLoopResult {
 };
 
 FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& options,
-                               StepSource& source, FrameRenderer& renderer);
+                               FrameStepSource& source, FrameRenderer& renderer);
 
 // The --stats JSON (written to a temporary name and renamed): the run's settings, one entry
 // per frame with its step, status, times, bytes read and renderer counters, the totals and the

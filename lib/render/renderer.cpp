@@ -6,28 +6,27 @@
 
 #include "core/error.h"
 #include "kernels/bvh.h"
+#include "render/backend.h"
 #include "render/bvh_build.h"
-#include "render/cpu_backend.h"
 #include "render/preintegration.h"
-#ifdef HV_WITH_CUDA
-#include "render/cuda/cuda_backend.h"
-#endif
 
 namespace hv {
 
-const char* method_name(Method method) {
-  switch (method) {
-    case Method::single_pass:
-      return "single";
-    case Method::multi_pass:
-      return "multi";
-    case Method::reference:
-      return "reference";
+namespace {
+
+// The one place that chooses a backend.
+std::unique_ptr<Backend> make_backend(const DeviceOptions& device) {
+  switch (device.device) {
+    case Device::cpu:
+      return make_cpu_backend(device);
+    case Device::cuda:
+      return make_cuda_backend(device);
   }
-  return "?";
+  fail(ExitCode::usage, "unknown device");
 }
 
-struct Renderer::State {
+// What set_step derives from a step, rebuilt for each step.
+struct StepState {
   StepView step;
   bool has_step = false;
   Bvh boundary_bvh;
@@ -39,27 +38,28 @@ struct Renderer::State {
   float finest_spacing = 0.0f;  // smallest AMR sample spacing, 0 without AMR
   float typical_edge = 0.0f;    // median tetrahedron edge length, 0 without tetrahedra
   int32_t max_walk_steps = 1 << 16;
-#ifdef HV_WITH_CUDA
-  std::unique_ptr<CudaBackend> cuda;  // set by use_cuda(); kept across set_step()
-#endif
 };
 
-Renderer::Renderer() : state_(std::make_unique<State>()) {}
+}  // namespace
+
+struct Renderer::State {
+  DeviceOptions device;
+  std::unique_ptr<Backend> backend;  // kept across steps
+  StepState step;
+};
+
+Renderer::Renderer(const DeviceOptions& device) : state_(std::make_unique<State>()) {
+  state_->device = device;
+  state_->backend = make_backend(device);
+}
 Renderer::~Renderer() = default;
 Renderer::Renderer(Renderer&&) noexcept = default;
 Renderer& Renderer::operator=(Renderer&&) noexcept = default;
 
 void Renderer::set_step(const StepView& step, const StepView* device_copy) {
-  State& s = *state_;
-#ifdef HV_WITH_CUDA
-  std::unique_ptr<CudaBackend> cuda = std::move(s.cuda);
-  s = State{};
-  s.cuda = std::move(cuda);
-  if (s.cuda) s.cuda->set_step(step, device_copy);
-#else
-  (void)device_copy;
-  s = State{};
-#endif
+  state_->step = StepState{};
+  StepState& s = state_->step;
+  state_->backend->set_step(step, device_copy);
   s.step = step;
   s.has_step = true;
   HV_CHECK(step.neighbors.size() == step.tets.size());
@@ -102,22 +102,14 @@ FrameImage Renderer::render(const CameraView& camera, const RenderSettings& sett
   const auto start = std::chrono::steady_clock::now();
   const PreparedFrame frame = prepare(camera, settings);
   FrameImage image;
-#ifdef HV_WITH_CUDA
-  if (state_->cuda) {
-    state_->cuda->render(frame.params, frame.method, image);
-  } else {
-    render_cpu(frame.params, frame.method, image);
-  }
-#else
-  render_cpu(frame.params, frame.method, image);
-#endif
+  state_->backend->render(frame.params, frame.method, image);
   image.stats.ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   return image;
 }
 
 PreparedFrame Renderer::prepare(const CameraView& camera, const RenderSettings& settings) {
-  State& s = *state_;
+  StepState& s = state_->step;
   HV_CHECK_MSG(s.has_step, "Renderer::render before set_step");
   if (camera.width <= 0 || camera.height <= 0) {
     fail(ExitCode::usage, "image size {}x{}: must be positive", camera.width, camera.height);
@@ -201,48 +193,12 @@ PreparedFrame Renderer::prepare(const CameraView& camera, const RenderSettings& 
   return frame;
 }
 
-}  // namespace hv
-
-namespace hv {
-
-void Renderer::use_cuda(const GpuOptions& options) {
-#ifdef HV_WITH_CUDA
-  State& s = *state_;
-  s.cuda = std::make_unique<CudaBackend>(parse_amr_storage(options.amr_storage),
-                                         parse_multi_pass_launch(options.multi_pass_launch));
-  if (s.has_step) s.cuda->set_step(s.step);
-#else
-  (void)options;
-  fail(ExitCode::usage,
-       "--device cuda: this build of hv has no CUDA backend (nvcc was not found "
-       "when it was built)");
-#endif
+const DeviceOptions& Renderer::device() const {
+  return state_->device;
 }
 
-bool Renderer::uses_cuda() const {
-#ifdef HV_WITH_CUDA
-  return state_->cuda != nullptr;
-#else
-  return false;
-#endif
-}
-
-Renderer::GpuTimes Renderer::gpu_times() const {
-  GpuTimes t;
-#ifdef HV_WITH_CUDA
-  if (const auto& cuda = state_->cuda) {
-    t.step_upload_ms = cuda->step_stats().upload_ms;
-    t.amr_upload_ms = cuda->step_stats().amr_upload_ms;
-    t.pack_ms = cuda->step_stats().pack_ms;
-    t.device_bytes = cuda->step_stats().device_bytes;
-    t.amr_bytes = cuda->step_stats().amr_bytes;
-    t.frame_upload_ms = cuda->frame_times().upload_ms;
-    t.kernel_ms = cuda->frame_times().render_ms;
-    t.download_ms = cuda->frame_times().download_ms;
-    t.passes = cuda->frame_times().passes;
-  }
-#endif
-  return t;
+DeviceTimes Renderer::device_times() const {
+  return state_->backend->times();
 }
 
 }  // namespace hv

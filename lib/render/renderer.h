@@ -13,15 +13,9 @@
 #include "kernels/camera.h"
 #include "kernels/render_params.h"
 #include "kernels/step_view.h"
+#include "render/render_options.h"
 
 namespace hv {
-
-enum class Method {
-  single_pass,  // Algorithm 2: hybrid KD-tree traversal with cell location (needs KD stage 2)
-  multi_pass,   // Algorithm 3: peel the near-body boundary layers, AMR between them
-  reference,    // exact point location, tiny uniform steps, no pre-integration (ground truth)
-};
-const char* method_name(Method method);
 
 // Blinn-Phong shading from the field gradient (per-vertex near-body, central differences in
 // the AMR), two-sided: a volume has no inside. Colour = tf_rgb * (ambient + diffuse * |n.l|)
@@ -94,47 +88,51 @@ struct PreparedFrame {
   PreparedFrame& operator=(const PreparedFrame&) = delete;
 };
 
-// The GPU backend's choices (lib/render/cuda/cuda_backend.h): AMR storage linear | texture | packed,
-// multi-pass launch per-pass | one-kernel.
-struct GpuOptions {
-  std::string amr_storage = "texture";
-  std::string multi_pass_launch = "per-pass";
+// What a backend measured for the last set_step and render (zeros on the CPU).
+struct DeviceTimes {
+  double step_upload_ms = 0, amr_upload_ms = 0, pack_ms = 0, frame_upload_ms = 0, kernel_ms = 0,
+         download_ms = 0;
+  uint64_t device_bytes = 0, amr_bytes = 0;
+  int32_t passes = 0;  // multi-pass per-pass: peel launches
 };
 
-class Renderer {
+// What the frame loop renders with (lib/render/frame_loop.h): the Renderer, or a test's fake.
+class FrameRenderer {
  public:
-  Renderer();
-  ~Renderer();
+  virtual ~FrameRenderer() = default;
+  // `device_copy`: the step already in GPU memory (null when there is none); a CPU renderer
+  // ignores it.
+  virtual void set_step(const StepView& step, const StepView* device_copy) = 0;
+  virtual FrameImage render(const CameraView& camera, const RenderSettings& settings) = 0;
+};
+
+// The host side of every frame, over the backend the DeviceOptions choose (lib/render/backend.h:
+// the CPU pool or a CUDA device; both run kernels/ through lib/render/frame_driver.h).
+class Renderer final : public FrameRenderer {
+ public:
+  // Throws Error(usage) for a CUDA device in a build without CUDA or a texture storage on the
+  // CPU, Error(runtime) when the CUDA device cannot be used.
+  explicit Renderer(const DeviceOptions& device = {});
+  ~Renderer() override;
   Renderer(Renderer&&) noexcept;
   Renderer& operator=(Renderer&&) noexcept;
 
   // Builds the per-step acceleration data (BVHs); every call rebuilds it, so call it once per
   // step. The step's buffers must outlive every render() and prepare() of it.
-  // With the CUDA backend, `device_copy` (optional) is the same step already in GPU memory (the
-  // step cache's L1 copy; it must outlive the step's use): then only the AMR storage is
-  // uploaded. The host view is still needed: frames are prepared on the host.
-  void set_step(const StepView& step, const StepView* device_copy = nullptr);
+  // On the GPU, `device_copy` (optional) is the same step already in GPU memory (the step
+  // cache's L1 copy; it must outlive the step's use): then only the AMR textures are uploaded.
+  // The host view is still needed: frames are prepared on the host.
+  void set_step(const StepView& step, const StepView* device_copy = nullptr) override;
   // Throws hv::Error(usage) for settings that cannot be rendered (fewer than 2 transfer-function
   // entries, tf_max <= tf_min, non-positive sampling rates, single-pass without KD-tree).
-  FrameImage render(const CameraView& camera, const RenderSettings& settings);
-  // The frame render() runs on the CPU, for another backend (same checks and throws). Builds
-  // the tetrahedron BVH on first need (reference; single-pass with several blocks; multi-pass
-  // with the camera inside the near-body box). Valid until the next set_step.
+  FrameImage render(const CameraView& camera, const RenderSettings& settings) override;
+  // The frame render() runs, prepared on the host (same checks and throws). Builds the
+  // tetrahedron BVH on first need (reference; single-pass with several blocks; multi-pass with
+  // the camera inside the near-body box). Valid until the next set_step.
   PreparedFrame prepare(const CameraView& camera, const RenderSettings& settings);
 
-  // Moves the per-pixel work to the GPU for the following set_step/render calls (the same
-  // kernels/ functions). Throws Error(usage) in a build without CUDA, Error(runtime) without a
-  // usable device. The step set before is uploaded again.
-  void use_cuda(const GpuOptions& options = {});
-  bool uses_cuda() const;
-  // GPU timings of the last set_step / render, as JSON-ready numbers (empty on the CPU).
-  struct GpuTimes {
-    double step_upload_ms = 0, amr_upload_ms = 0, pack_ms = 0, frame_upload_ms = 0, kernel_ms = 0,
-           download_ms = 0;
-    uint64_t device_bytes = 0, amr_bytes = 0;
-    int32_t passes = 0;
-  };
-  GpuTimes gpu_times() const;
+  const DeviceOptions& device() const;
+  DeviceTimes device_times() const;
 
  private:
   struct State;

@@ -396,25 +396,6 @@ void read_animation(const SceneReader& r, const toml::table& root, Scene& scene)
 
 }  // namespace
 
-Method parse_method(const std::string& text, const std::string& where) {
-  if (text == "single" || text == "single_pass") return Method::single_pass;
-  if (text == "multi" || text == "multi_pass") return Method::multi_pass;
-  if (text == "reference") return Method::reference;
-  fail(ExitCode::usage, "{}: method \"{}\" is not one of single, multi, reference", where, text);
-}
-
-const char* method_option_name(Method method) {
-  switch (method) {
-    case Method::single_pass:
-      return "single";
-    case Method::multi_pass:
-      return "multi";
-    case Method::reference:
-      return "reference";
-  }
-  return "?";
-}
-
 const char* step_mode_name(StepMode mode) {
   return mode == StepMode::wrap ? "wrap" : "clamp";
 }

@@ -59,9 +59,6 @@ Scene load_scene(const std::string& path);
 Scene parse_scene(const std::string& text, const std::string& source,
                   const std::string& base_dir = ".");
 
-Method parse_method(const std::string& text, const std::string& where);
-// The name parse_method and --method take: "single", "multi", "reference".
-const char* method_option_name(Method method);
 const char* step_mode_name(StepMode mode);
 
 }  // namespace hv

@@ -367,12 +367,12 @@ StepVariable decode_variable(const ChunkFile& chunk, uint32_t variable, uint64_t
     const bool dims_ok = p.dims[0] > 0 && p.dims[1] > 0 && p.dims[2] > 0 && p.level >= 0;
     const uint64_t samples =
         dims_ok ? uint64_t(p.dims[0]) * uint64_t(p.dims[1]) * uint64_t(p.dims[2]) : 0;
-    if (!dims_ok || p.offset > var.amr_values.size() ||
-        samples > var.amr_values.size() - p.offset || !is_finite(p.origin) ||
+    if (!dims_ok || p.sample_offset > var.amr_values.size() ||
+        samples > var.amr_values.size() - p.sample_offset || !is_finite(p.origin) ||
         !is_finite(p.spacing)) {
       fail(ExitCode::corrupt_store,
            "{}: patch {} (dims {}x{}x{}, level {}, offset {}) does not fit the {} samples", where,
-           i, p.dims[0], p.dims[1], p.dims[2], p.level, p.offset, var.amr_values.size());
+           i, p.dims[0], p.dims[1], p.dims[2], p.level, p.sample_offset, var.amr_values.size());
     }
   }
   return var;

@@ -55,8 +55,8 @@ std::vector<std::string> check_step(const StepView& step, const std::string& whe
     const bool dims_ok = p.dims[0] > 0 && p.dims[1] > 0 && p.dims[2] > 0;
     const uint64_t samples =
         dims_ok ? uint64_t(p.dims[0]) * uint64_t(p.dims[1]) * uint64_t(p.dims[2]) : 0;
-    if (!dims_ok || p.offset > step.amr_values.size() ||
-        samples > step.amr_values.size() - p.offset) {
+    if (!dims_ok || p.sample_offset > step.amr_values.size() ||
+        samples > step.amr_values.size() - p.sample_offset) {
       report(fmt::format("patch {} does not fit the {} AMR samples", i, step.amr_values.size()));
     }
   }

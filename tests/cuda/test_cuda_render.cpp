@@ -48,8 +48,7 @@ TEST_CASE("GPU images equal CPU images for every method and AMR storage", "[cuda
       for (const char* launch : {"per-pass", "one-kernel"}) {
         if (method != Method::multi_pass && std::string(launch) == "one-kernel") continue;
         INFO(method_name(method) << " / " << storage << " / " << launch);
-        Renderer gpu;
-        gpu.use_cuda({storage, launch});
+        Renderer gpu(parse_device_options("cuda", storage, launch));
         gpu.set_step(host.view());
         const FrameImage image = gpu.render(camera, settings);
         REQUIRE(image.rgba.size() == reference.rgba.size());
@@ -61,7 +60,7 @@ TEST_CASE("GPU images equal CPU images for every method and AMR storage", "[cuda
         for (const Vec4f& p : image.rgba) nan_pixels += !(std::isfinite(p.x) && std::isfinite(p.w));
         CHECK(nan_pixels == 0);
         if (method == Method::multi_pass && std::string(launch) == "per-pass") {
-          CHECK(gpu.gpu_times().passes >= 2);  // two overlapping blocks: at least two layers
+          CHECK(gpu.device_times().passes >= 2);  // two overlapping blocks: at least two layers
           CHECK(image.stats.max_layers == reference.stats.max_layers);
         }
       }
@@ -89,11 +88,10 @@ TEST_CASE("the GPU renders from the step cache's L1 copy", "[cuda][stream]") {
     const FrameImage reference = cpu.render(camera, settings);
     for (const char* storage : {"linear", "texture", "packed"}) {
       INFO(method_name(method) << " / " << storage);
-      Renderer gpu;
-      gpu.use_cuda({storage, "per-pass"});
+      Renderer gpu(parse_device_options("cuda", storage, "per-pass"));
       gpu.set_step(lease.host_view(), &lease.view());
       // Over the resident copy only the AMR textures (and their patch table) are uploaded.
-      if (std::string(storage) == "linear") CHECK(gpu.gpu_times().device_bytes == 0);
+      if (std::string(storage) == "linear") CHECK(gpu.device_times().device_bytes == 0);
       const FrameImage image = gpu.render(camera, settings);
       const double error = mse(image, reference);
       CAPTURE(error);
@@ -106,8 +104,7 @@ TEST_CASE("a small GPU render for compute-sanitizer", "[cuda][sanitize]") {
   if (!have_gpu()) return;
   const StepArrays host = test::render_fixture_step();
   for (const char* storage : {"linear", "packed"}) {
-    Renderer gpu;
-    gpu.use_cuda({storage, "per-pass"});
+    Renderer gpu(parse_device_options("cuda", storage, "per-pass"));
     gpu.set_step(host.view());
     const FrameImage image =
         gpu.render(test::fixture_camera(24), test::fixture_settings(Method::multi_pass));
@@ -118,10 +115,9 @@ TEST_CASE("a small GPU render for compute-sanitizer", "[cuda][sanitize]") {
 TEST_CASE("the CUDA backend without a device is a clear error", "[cuda]") {
   std::string why;
   if (find_gpu(&why)) return;  // only meaningful on a machine without a GPU
-  Renderer renderer;
   try {
-    renderer.use_cuda();
-    FAIL("use_cuda succeeded without a device");
+    Renderer renderer(DeviceOptions{Device::cuda});
+    FAIL("a CUDA renderer was made without a device");
   } catch (const Error& e) {
     CHECK(std::string(e.what()).find("no usable CUDA device") != std::string::npos);
     CHECK(e.code() == ExitCode::runtime);

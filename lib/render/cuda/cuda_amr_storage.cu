@@ -44,26 +44,27 @@ void AmrTextureStorage::release() {
   for (cudaArray_t a : arrays_) cudaFreeArray(a);
   textures_.clear();
   arrays_.clear();
+  patch_textures_.clear();
+  atlas_corners_.clear();
   atlas_texture_ = 0;
   bytes_ = 0;
   pack_ms_ = 0;
 }
 
-std::vector<AmrPatchView> AmrTextureStorage::build(const StepView& host, bool packed,
-                                                   cudaStream_t stream) {
+void AmrTextureStorage::build(const StepView& host, bool packed, cudaStream_t stream) {
   release();
-  std::vector<AmrPatchView> table(host.patches.begin(), host.patches.end());
-  if (table.empty()) return table;
+  const Span<const AmrPatchView> table = host.patches;
+  if (table.empty()) return;
   if (!packed) {
-    for (AmrPatchView& patch : table) {
-      const float* samples = host.amr_values.data() + patch.offset;
+    for (const AmrPatchView& patch : table) {
+      const float* samples = host.amr_values.data() + patch.sample_offset;
       cudaArray_t array = make_array(samples, patch.dims[0], patch.dims[1], patch.dims[2], stream);
       arrays_.push_back(array);
       textures_.push_back(make_texture(array));
-      patch.offset = static_cast<uint64_t>(textures_.back());
+      patch_textures_.push_back(static_cast<uint64_t>(textures_.back()));
       bytes_ += uint64_t(patch.dims[0]) * patch.dims[1] * patch.dims[2] * sizeof(float);
     }
-    return table;
+    return;
   }
 
   // Shelf packing: bricks (patch + gutter) in rows along x, rows stacked in y, slabs in z;
@@ -118,9 +119,10 @@ std::vector<AmrPatchView> AmrTextureStorage::build(const StepView& host, bool pa
          used_h, depth, prop.maxTexture3D[0], prop.maxTexture3D[1], prop.maxTexture3D[2]);
   }
   std::vector<float> atlas(size_t(width) * used_h * depth, 0.0f);
+  atlas_corners_.resize(table.size());
   for (size_t i = 0; i < table.size(); ++i) {
-    AmrPatchView& patch = table[i];
-    const float* samples = host.amr_values.data() + patch.offset;
+    const AmrPatchView& patch = table[i];
+    const float* samples = host.amr_values.data() + patch.sample_offset;
     const int nx = patch.dims[0], ny = patch.dims[1], nz = patch.dims[2];
     // Brick texel (a, b, c) in [0, n + 1] holds sample clamp(a - 1, 0, n - 1): the gutter
     // replicates the border.
@@ -136,9 +138,8 @@ std::vector<AmrPatchView> AmrTextureStorage::build(const StepView& host, bool pa
         row[nx + 1] = src[nx - 1];
       }
     }
-    const uint64_t cx = uint64_t(place[i].x + 1), cy = uint64_t(place[i].y + 1),
-                   cz = uint64_t(place[i].z + 1);
-    patch.offset = cx | (cy << 21) | (cz << 42);
+    atlas_corners_[i] = {static_cast<float>(place[i].x + 1), static_cast<float>(place[i].y + 1),
+                         static_cast<float>(place[i].z + 1)};
   }
   pack_ms_ =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
@@ -148,7 +149,6 @@ std::vector<AmrPatchView> AmrTextureStorage::build(const StepView& host, bool pa
   textures_.push_back(make_texture(array));
   atlas_texture_ = static_cast<uint64_t>(textures_.back());
   bytes_ = uint64_t(atlas.size()) * sizeof(float);
-  return table;
 }
 
 }  // namespace hv
