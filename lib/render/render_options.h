@@ -32,8 +32,8 @@ const char* device_name(Device device);  // "cpu", "cuda"
 // texture objects and a launch per pass.
 struct DeviceOptions {
   Device device = Device::cpu;
-  std::optional<AmrStorage> amr_storage;
-  std::optional<MultiPassLaunch> multi_pass_launch;
+  std::optional<AmrStorage> amr_storage = std::nullopt;
+  std::optional<MultiPassLaunch> multi_pass_launch = std::nullopt;
 };
 
 // The flags --device, --amr-storage and --multi-pass-launch at once; an empty string leaves
