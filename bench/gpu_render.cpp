@@ -17,7 +17,7 @@
 
 #include "../tests/cuda/cuda_render_fixture.h"
 #include "image_error.h"
-#include "render/gpu.h"
+#include "render/cuda_device.h"
 
 using namespace hv;
 using hv::bench::median;
@@ -42,7 +42,7 @@ int main(int argc, char** argv) {
     }
   }
   std::string why;
-  const auto gpu = find_gpu(&why);
+  const auto gpu = find_cuda_device(&why);
   if (!gpu) {
     std::fprintf(stderr, "bench_gpu_render: %s\n", why.c_str());
     return 1;

@@ -40,7 +40,7 @@
 #include "core/parallel.h"
 #include "image_error.h"
 #include "preprocess/preprocess.h"
-#include "render/gpu.h"
+#include "render/cuda_device.h"
 #include "render/renderer.h"
 #include "render/scene.h"
 #include "store/store_reader.h"
@@ -307,7 +307,7 @@ int main(int argc, char** argv) {
     }
 
     std::string why;
-    const auto gpu = find_gpu(&why);
+    const auto gpu = find_cuda_device(&why);
     out["gpu"] = gpu ? gpu->name : "none (" + why + ")";
 
     // 2. SSD -> host: step 1 with what each method needs, page cache dropped.

@@ -15,8 +15,8 @@
 
 #include "core/error.h"
 #include "core/parallel.h"
-#include "store/chunk_format.h"
 #include "import/vtk_source.h"
+#include "store/chunk_format.h"
 
 namespace {
 

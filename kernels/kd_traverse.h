@@ -45,14 +45,14 @@ HV_HOST_DEVICE inline bool kd_next_leaf(Span<const KdNode> nodes, const Ray& ray
   while (trav.size > 0) {
     const KdStackEntry e = trav.stack[--trav.size];
     int32_t node = e.node;
-    float tn = e.t_near, tf = e.t_far;
-    if (!(tn < tf)) continue;
+    float tn = e.t_near, t_end = e.t_far;
+    if (!(tn < t_end)) continue;
     for (uint64_t depth = 0; depth <= nodes.size(); ++depth) {
       const KdNode n = nodes[node];
       if (n.is_leaf()) {
         leaf = node;
         t_near = tn;
-        t_far = tf;
+        t_far = t_end;
         return true;
       }
       const int axis = static_cast<int>(n.axis());
@@ -66,14 +66,14 @@ HV_HOST_DEVICE inline bool kd_next_leaf(Span<const KdNode> nodes, const Ray& ray
         continue;
       }
       const float t_split = (n.split - o) / d;
-      if (t_split >= tf || t_split <= 0.0f) {
+      if (t_split >= t_end || t_split <= 0.0f) {
         node = near_child;
       } else if (t_split <= tn) {
         node = far_child;
       } else {
-        trav.push(far_child, t_split, tf);
+        trav.push(far_child, t_split, t_end);
         node = near_child;
-        tf = t_split;
+        t_end = t_split;
       }
     }
     return false;  // a malformed tree (a cycle): stop rather than loop

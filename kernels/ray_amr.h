@@ -120,10 +120,10 @@ HV_HOST_DEVICE inline void march_amr(const RenderParams& params, const Ray& ray,
   KdTraversal trav;
   kd_begin(trav, t0, t1);
   int32_t leaf;
-  float tn, tf;
+  float t_leaf_near, t_leaf_far;
   for (int32_t n = 0; n < params.max_walk_steps; ++n) {
-    if (!kd_next_leaf(step.kd_nodes, ray, trav, leaf, tn, tf)) return;
-    march_leaf<S>(params, ray, leaf, tn, tf, -1, INFINITY, acc, stats);
+    if (!kd_next_leaf(step.kd_nodes, ray, trav, leaf, t_leaf_near, t_leaf_far)) return;
+    march_leaf<S>(params, ray, leaf, t_leaf_near, t_leaf_far, -1, INFINITY, acc, stats);
     if (is_opaque(acc)) return;
   }
   ++stats.bound_hits;

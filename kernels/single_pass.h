@@ -35,17 +35,18 @@ HV_HOST_DEVICE inline void single_pass_pixel(const RenderParams& params, int px,
     const float progress = 1e-4f * params.empty_step;
     float probe_from = t0;
     int32_t leaf;
-    float tn, tf;
+    float t_leaf_near, t_leaf_far;
     int32_t n = 0;
     for (; n < params.max_walk_steps; ++n) {
-      if (!kd_next_leaf(step.kd_nodes, ray, trav, leaf, tn, tf)) break;
+      if (!kd_next_leaf(step.kd_nodes, ray, trav, leaf, t_leaf_near, t_leaf_far)) break;
       const int32_t start_tet = step.has_near_body() ? step.kd_nodes[leaf].child_or_tet : -1;
-      LeafMarch m = march_leaf<S>(params, ray, leaf, tn, tf, start_tet, probe_from, acc, stats);
+      LeafMarch m = march_leaf<S>(params, ray, leaf, t_leaf_near, t_leaf_far, start_tet, probe_from,
+                                  acc, stats);
       if (is_opaque(acc)) break;
       if (m.cell < 0) continue;
       // Walk back from the located point to where the ray entered the grid (at most to the
       // previous sample, which was outside).
-      const float t_lo = m.has_prev ? m.t_prev : max_of(tn, probe_from);
+      const float t_lo = m.has_prev ? m.t_prev : max_of(t_leaf_near, probe_from);
       const Vec3f p = ray.origin + ray.dir * m.t_cell;
       const Ray back{p, -ray.dir};
       const BoundaryWalk bw = walk_to_boundary(step, back, m.cell, max_of(m.t_cell - t_lo, 0.0f),
@@ -100,7 +101,7 @@ HV_HOST_DEVICE inline void single_pass_pixel(const RenderParams& params, int px,
       if (is_opaque(acc) || !w.left_mesh) break;
       const float resume = max_of(w.t_exit, m.t_cell);
       probe_from = resume + max_of(progress, 4e-7f * std::fabs(resume));  // a few float ulps
-      kd_resume_at(trav, leaf, tf, resume);
+      kd_resume_at(trav, leaf, t_leaf_far, resume);
     }
     if (n == params.max_walk_steps) ++stats.bound_hits;
     if (trav.overflowed) ++stats.bound_hits;

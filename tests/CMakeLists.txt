@@ -53,3 +53,10 @@ if(HV_TSAN)
                                  $<TARGET_OBJECTS:hv_catch_main>)
   target_link_libraries(hv_stream_tests PRIVATE hv_core hv_kernels Catch2::Catch2 hv_warnings)
 endif()
+
+# The include graph follows the layers of docs/layout.md (no folder includes one above it).
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME layers COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/layers/check_layers.py
+                                ${PROJECT_SOURCE_DIR})
+endif()

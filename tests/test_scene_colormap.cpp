@@ -135,7 +135,7 @@ TEST_CASE("the transfer-function table: linear colour, extinction from opacity",
   tf.colors.colors = {{0.0f, {0, 0, 0}}, {1.0f, {1, 1, 1}}};
   tf.opacity = {{0.0f, 0.0f}, {1.0f, 0.5f}};
   tf.table_entries = 3;
-  const std::vector<Vec4f> table = build_tf_table(tf, {10.0f, 20.0f}, 2.0f);
+  const std::vector<Vec4f> table = sample_transfer_function(tf, {10.0f, 20.0f}, 2.0f);
   REQUIRE(table.size() == 3);
   CHECK(table[0] == Vec4f{0, 0, 0, 0});
   // Entry 1 sits at value 15: display grey 0.5 becomes linear 0.214; opacity 0.25 over the
@@ -151,7 +151,7 @@ TEST_CASE("the transfer-function table: linear colour, extinction from opacity",
   data.data_units = true;
   data.colors.colors = {{12.0f, {0, 0, 0}}, {14.0f, {1, 1, 1}}};
   data.opacity = {{12.0f, 1.0f}};
-  const std::vector<Vec4f> dt = build_tf_table(data, {10.0f, 20.0f}, 1.0f);
+  const std::vector<Vec4f> dt = sample_transfer_function(data, {10.0f, 20.0f}, 1.0f);
   CHECK(dt[0].x == 0.0f);
   CHECK(dt[1].x == Approx(1.0f));
   CHECK(dt[1].w == Approx(-std::log(1e-5f)).epsilon(1e-3));  // opacity 1: large but finite

@@ -1,5 +1,5 @@
 // CPU parallel-for over an index range on TBB's pool (a well-kept library; docs/dependencies.md).
-// The CUDA backend launches the same per-index functions as a grid (kernels/launch.h).
+// The CUDA backend launches the same per-index functions as a grid (render/cuda/cuda_launch.cuh).
 #pragma once
 
 #include <cstdint>

@@ -27,7 +27,7 @@ class Backend {
 // The CPU pool; `launch` defaults to one-kernel. Error(usage) for a texture storage.
 std::unique_ptr<Backend> make_cpu_backend(const DeviceOptions& options);
 // The current CUDA device; storage defaults to texture, launch to per-pass. Error(usage) in a
-// build without CUDA (render/gpu_none.cpp), Error(runtime) without a usable device.
+// build without CUDA (render/cuda_none.cpp), Error(runtime) without a usable device.
 std::unique_ptr<Backend> make_cuda_backend(const DeviceOptions& options);
 
 }  // namespace hv

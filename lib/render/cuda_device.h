@@ -1,5 +1,5 @@
 // What the program knows about the GPU: found at run time, so one binary serves machines with
-// and without one. Built without CUDA, find_gpu() always answers "none".
+// and without one. Built without CUDA, find_cuda_device() always answers "none".
 #pragma once
 
 #include <cstdint>
@@ -8,7 +8,7 @@
 
 namespace hv {
 
-struct GpuInfo {
+struct CudaDeviceInfo {
   int device = 0;
   std::string name;
   int compute_major = 0;
@@ -20,7 +20,7 @@ struct GpuInfo {
 
 // The first usable CUDA device, or nothing (no CUDA in this build, no driver, no device).
 // `why_not` (optional) receives the reason when there is none.
-std::optional<GpuInfo> find_gpu(std::string* why_not = nullptr);
+std::optional<CudaDeviceInfo> find_cuda_device(std::string* why_not = nullptr);
 
 bool built_with_cuda();
 

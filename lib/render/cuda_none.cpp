@@ -1,13 +1,13 @@
-// find_gpu() and make_cuda_backend() for builds without the CUDA backend; the CUDA build's live
-// in render/cuda/gpu.cu and cuda_backend.cu.
+// find_cuda_device() and make_cuda_backend() for builds without the CUDA backend; the CUDA build's
+// live in render/cuda/cuda_device.cu and cuda_backend.cu.
 #ifndef HV_WITH_CUDA
 #include "core/error.h"
 #include "render/backend.h"
-#include "render/gpu.h"
+#include "render/cuda_device.h"
 
 namespace hv {
 
-std::optional<GpuInfo> find_gpu(std::string* why_not) {
+std::optional<CudaDeviceInfo> find_cuda_device(std::string* why_not) {
   if (why_not != nullptr) *why_not = "this build of hv has no CUDA backend (nvcc was not found)";
   return std::nullopt;
 }

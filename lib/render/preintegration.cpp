@@ -26,7 +26,7 @@ TfView make_tf_view(const std::vector<Vec4f>& entries, float tf_min, float tf_ma
   return v;
 }
 
-TfTable build_tf_table(const RenderSettings& settings) {
+TfTable prepare_tf_table(const RenderSettings& settings) {
   const auto& tf = settings.transfer_function;
   if (tf.size() < 2) {
     fail(ExitCode::usage, "transfer function: needs at least 2 entries, has {}", tf.size());

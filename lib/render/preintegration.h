@@ -22,8 +22,11 @@ struct TfTable {
 // end (entries of zero extinction) that let the AMR march skip the shading of what cannot show.
 TfView make_tf_view(const std::vector<Vec4f>& entries, float tf_min, float tf_max);
 
-// Throws Error(usage) naming the setting when the transfer function cannot be used: fewer than
-// two entries, a non-finite entry, a negative extinction, tf_max <= tf_min, a table size below 2.
-TfTable build_tf_table(const RenderSettings& settings);
+// The kernels' table from the settings' transfer function (the scene's sample of its colour map,
+// transfer_function.h sample_transfer_function), resampled to at most preintegration_table_size
+// entries. Throws Error(usage) naming the setting when the transfer function cannot be used:
+// fewer than two entries, a non-finite entry, a negative extinction, tf_max <= tf_min, a table
+// size below 2.
+TfTable prepare_tf_table(const RenderSettings& settings);
 
 }  // namespace hv

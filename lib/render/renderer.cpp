@@ -132,7 +132,7 @@ PreparedFrame Renderer::prepare(const CameraView& camera, const RenderSettings& 
   }
   PreparedFrame frame;
   frame.method = settings.method;
-  TfTable table = build_tf_table(settings);
+  TfTable table = prepare_tf_table(settings);
   frame.tf_entries = std::move(table.entries);
   table.entries.clear();
   RenderParams& params = frame.params;

@@ -449,7 +449,7 @@ RenderSettings Scene::render_settings(ScalarRange data_range, const Box3f& domai
   RenderSettings s;
   s.method = method;
   const ScalarRange range = resolve_range(transfer_function, data_range);
-  s.transfer_function = build_tf_table(transfer_function, range, unit_distance(domain));
+  s.transfer_function = sample_transfer_function(transfer_function, range, unit_distance(domain));
   s.tf_min = range.lo;
   s.tf_max = range.hi;
   s.lighting = lighting;

@@ -48,8 +48,8 @@ float opacity_to_extinction(float opacity, float unit_distance) {
   return -std::log1p(-clamped) / unit_distance;
 }
 
-std::vector<Vec4f> build_tf_table(const TransferFunction& tf, ScalarRange range,
-                                  float unit_distance) {
+std::vector<Vec4f> sample_transfer_function(const TransferFunction& tf, ScalarRange range,
+                                            float unit_distance) {
   HV_CHECK(tf.table_entries >= 2);
   HV_CHECK(range.hi > range.lo);
   HV_CHECK(!tf.colors.colors.empty());

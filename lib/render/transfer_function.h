@@ -47,10 +47,11 @@ ColorMap normalized_colormap(const ColorMap& map);
 // non-empty interval when the data are constant or not finite).
 ScalarRange resolve_range(const TransferFunction& tf, ScalarRange data_range);
 
-// The renderer's table: `tf.table_entries` entries evenly spaced over `range`, each (linear
-// r, g, b, extinction per world unit). unit_distance > 0.
-std::vector<Vec4f> build_tf_table(const TransferFunction& tf, ScalarRange range,
-                                  float unit_distance);
+// The transfer function sampled for the renderer: `tf.table_entries` entries evenly spaced over
+// `range`, each (linear r, g, b, extinction per world unit); the renderer resamples it to its
+// pre-integration table (preintegration.h prepare_tf_table). unit_distance > 0.
+std::vector<Vec4f> sample_transfer_function(const TransferFunction& tf, ScalarRange range,
+                                            float unit_distance);
 
 // -ln(1 - opacity) / unit_distance, with opacity clamped below 1 so the extinction is finite.
 float opacity_to_extinction(float opacity, float unit_distance);

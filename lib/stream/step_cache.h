@@ -9,9 +9,9 @@
 // per step state), never for the queue. When the GPU runs out of memory below the L1 capacity, L1
 // shrinks to what it held and the upload is retried after evictions (device_shrinks counts it).
 //
-// Capacities are strict: bytes resident plus bytes reserved for a step being
-// uploaded never exceed a level's capacity. A step whose buffer exceeds a level fails with
-// an Error(usage) naming both sizes. A loader that throws fails that step only: every acquire
+// Capacities are strict: bytes resident plus bytes reserved for a step being uploaded never
+// exceed a level's capacity. A step whose buffer exceeds a level fails with an Error(usage)
+// naming both sizes. A loader that throws fails that step only: every acquire
 // of it rethrows the loader's error (its exit code and message), other steps are unaffected.
 #pragma once
 

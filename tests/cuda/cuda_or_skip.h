@@ -5,13 +5,13 @@
 
 #include <catch2/catch.hpp>
 
-#include "render/gpu.h"
+#include "render/cuda_device.h"
 
 namespace hv::test {
 
-inline bool have_gpu() {
+inline bool have_cuda_device() {
   std::string why;
-  if (find_gpu(&why)) return true;
+  if (find_cuda_device(&why)) return true;
   WARN("skipped: " << why);
   return false;
 }

@@ -6,16 +6,16 @@
 #include <catch2/catch.hpp>
 
 #include "cuda_fixtures.h"
-#include "gpu_or_skip.h"
-#include "render/gpu.h"
+#include "cuda_or_skip.h"
+#include "render/cuda_device.h"
 #include "stream/device_step.h"
 
 using namespace hv;
-using hv::test::have_gpu;
+using hv::test::have_cuda_device;
 
 TEST_CASE("a GPU is found and described", "[cuda]") {
-  if (!have_gpu()) return;
-  const auto gpu = find_gpu();
+  if (!have_cuda_device()) return;
+  const auto gpu = find_cuda_device();
   REQUIRE(gpu);
   CHECK_FALSE(gpu->name.empty());
   CHECK(gpu->multiprocessors > 0);
@@ -24,7 +24,7 @@ TEST_CASE("a GPU is found and described", "[cuda]") {
 }
 
 TEST_CASE("primary rays and box clipping agree on CPU and GPU", "[cuda]") {
-  if (!have_gpu()) return;
+  if (!have_cuda_device()) return;
   const CameraView camera =
       make_camera_view({3, 2, 4}, {0.5f, 0.5f, 0.5f}, {0, 0, 1}, 30.0f, 64, 48);
   Box3f box;
@@ -50,7 +50,7 @@ TEST_CASE("primary rays and box clipping agree on CPU and GPU", "[cuda]") {
 }
 
 TEST_CASE("a step uploads to the GPU and reads back", "[cuda][sanitize]") {
-  if (!have_gpu()) return;
+  if (!have_cuda_device()) return;
   StepArrays host;
   for (int i = 0; i < 1000; ++i) {
     host.vertices.push_back({static_cast<float>(i), 0, 0});

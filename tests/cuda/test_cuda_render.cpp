@@ -6,14 +6,14 @@
 #include <catch2/catch.hpp>
 
 #include "core/error.h"
+#include "cuda_or_skip.h"
 #include "cuda_render_fixture.h"
-#include "gpu_or_skip.h"
-#include "render/gpu.h"
+#include "render/cuda_device.h"
 #include "stream/cuda_device_level.h"
 #include "stream/step_cache.h"
 
 using namespace hv;
-using hv::test::have_gpu;
+using hv::test::have_cuda_device;
 
 namespace {
 
@@ -35,7 +35,7 @@ double coverage(const FrameImage& image) {
 }  // namespace
 
 TEST_CASE("GPU images equal CPU images for every method and AMR storage", "[cuda]") {
-  if (!have_gpu()) return;
+  if (!have_cuda_device()) return;
   const StepArrays host = test::render_fixture_step();
   const CameraView camera = test::fixture_camera(96);
   for (Method method : {Method::multi_pass, Method::single_pass, Method::reference}) {
@@ -69,7 +69,7 @@ TEST_CASE("GPU images equal CPU images for every method and AMR storage", "[cuda
 }
 
 TEST_CASE("the GPU renders from the step cache's L1 copy", "[cuda][stream]") {
-  if (!have_gpu()) return;
+  if (!have_cuda_device()) return;
   std::string why;
   auto level = make_cuda_device_level(&why);
   REQUIRE(level != nullptr);
@@ -101,7 +101,7 @@ TEST_CASE("the GPU renders from the step cache's L1 copy", "[cuda][stream]") {
 }
 
 TEST_CASE("a small GPU render for compute-sanitizer", "[cuda][sanitize]") {
-  if (!have_gpu()) return;
+  if (!have_cuda_device()) return;
   const StepArrays host = test::render_fixture_step();
   for (const char* storage : {"linear", "packed"}) {
     Renderer gpu(parse_device_options("cuda", storage, "per-pass"));
@@ -114,7 +114,7 @@ TEST_CASE("a small GPU render for compute-sanitizer", "[cuda][sanitize]") {
 
 TEST_CASE("the CUDA backend without a device is a clear error", "[cuda]") {
   std::string why;
-  if (find_gpu(&why)) return;  // only meaningful on a machine without a GPU
+  if (find_cuda_device(&why)) return;  // only meaningful on a machine without a GPU
   try {
     Renderer renderer(DeviceOptions{Device::cuda});
     FAIL("a CUDA renderer was made without a device");

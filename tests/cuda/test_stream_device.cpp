@@ -7,13 +7,13 @@
 
 #include <catch2/catch.hpp>
 
-#include "gpu_or_skip.h"
-#include "render/gpu.h"
+#include "cuda_or_skip.h"
+#include "render/cuda_device.h"
 #include "stream/cuda_device_level.h"
 #include "stream/step_cache.h"
 
 using namespace hv;
-using hv::test::have_gpu;
+using hv::test::have_cuda_device;
 
 namespace {
 
@@ -38,7 +38,7 @@ std::vector<float> read_back(const StepView& view) {
 }  // namespace
 
 TEST_CASE("the CUDA level uploads a packed step from page-locked memory", "[cuda][stream]") {
-  if (!have_gpu()) return;
+  if (!have_cuda_device()) return;
   std::string why;
   auto device = make_cuda_device_level(&why);
   REQUIRE(device != nullptr);
@@ -60,7 +60,7 @@ TEST_CASE("the CUDA level uploads a packed step from page-locked memory", "[cuda
 }
 
 TEST_CASE("the cache serves device views from L1 within its capacity", "[cuda][stream]") {
-  if (!have_gpu()) return;
+  if (!have_cuda_device()) return;
   auto device = make_cuda_device_level();
   REQUIRE(device != nullptr);
   StepLoader loader = [](int64_t step, LoadTimes&, bool page_locked) {

@@ -1,11 +1,11 @@
-// GPU discovery for the CUDA build (the build without CUDA uses lib/render/gpu_none.cpp).
+// GPU discovery for the CUDA build (the build without CUDA uses lib/render/cuda_none.cpp).
 #include <cuda_runtime.h>
 
-#include "render/gpu.h"
+#include "render/cuda_device.h"
 
 namespace hv {
 
-std::optional<GpuInfo> find_gpu(std::string* why_not) {
+std::optional<CudaDeviceInfo> find_cuda_device(std::string* why_not) {
   int count = 0;
   const cudaError_t error = cudaGetDeviceCount(&count);
   if (error != cudaSuccess || count == 0) {
@@ -16,7 +16,7 @@ std::optional<GpuInfo> find_gpu(std::string* why_not) {
     cudaGetLastError();  // clear the sticky error so later calls are not confused
     return std::nullopt;
   }
-  GpuInfo info;
+  CudaDeviceInfo info;
   cudaDeviceProp prop{};
   if (cudaGetDeviceProperties(&prop, 0) != cudaSuccess || cudaSetDevice(0) != cudaSuccess) {
     if (why_not != nullptr) *why_not = "the CUDA device could not be opened";
