@@ -11,6 +11,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/process_identity.h"
 #include "tool_run.h"
 
 namespace fs = std::filesystem;
@@ -38,16 +39,56 @@ TEST_CASE("temporary names are hidden, unique and name their writer", "[core][at
   const std::string b = temporary_path_for("dir/f.0001.exr");
   CHECK(a != b);
   CHECK(fs::path(a).parent_path() == "dir");
+  CHECK(fs::path(a).filename().string().rfind(".f.0001.exr.tmp-" + this_host() + "-", 0) == 0);
   const auto parsed = parse_temporary_name(fs::path(a).filename().string());
   REQUIRE(parsed);
   CHECK(parsed->final_name == "f.0001.exr");
+  CHECK(parsed->host == this_host());
   CHECK(parsed->pid == ::getpid());
-  CHECK(parse_temporary_name(".manifest.json.tmp-12-0")->final_name == "manifest.json");
-  for (const char* other : {"f.0001.exr", "manifest.json.tmp", ".f.tmp-", ".f.tmp-12", ".f.tmp-x-1",
-                            ".f.tmp--1", "f.tmp-12-1", ".tmp-12-1"}) {
-    INFO(other);
-    CHECK(!parse_temporary_name(other));
+  CHECK(parsed->is_own());
+  CHECK_FALSE(parsed->writer_is_dead());
+  const auto other = parse_temporary_name(".manifest.json.tmp-node17-12-0");
+  REQUIRE(other);
+  CHECK(other->final_name == "manifest.json");
+  CHECK(other->host == "node17");
+  CHECK(other->pid == 12);
+  // The form before hosts were named: the host is unknown.
+  const auto older = parse_temporary_name(".manifest.json.tmp-12-0");
+  REQUIRE(older);
+  CHECK(older->final_name == "manifest.json");
+  CHECK(older->host.empty());
+  CHECK(older->pid == 12);
+  for (const char* bad : {"f.0001.exr", "manifest.json.tmp", ".f.tmp-", ".f.tmp-12", ".f.tmp-x-1",
+                          ".f.tmp--1", "f.tmp-12-1", ".tmp-12-1", ".f.tmp-h-x-1", ".f.tmp--12-1",
+                          ".f.tmp-a-b-12-1", ".f.tmp-h-12-", ".f.tmp-h-99999999999999999999-1"}) {
+    INFO(bad);
+    CHECK(!parse_temporary_name(bad));
   }
+}
+
+TEST_CASE("only what dead writers of this host left is stale", "[core][atomic]") {
+  const fs::path dir = hv::test::fresh_dir("atomic_stale");
+  // A pid above the kernel's largest (2^22) never exists.
+  const std::string dead = ".f.0001.exr.tmp-" + this_host() + "-4194305-3";
+  const std::string own = fs::path(temporary_path_for((dir / "f.0002.exr").string())).filename();
+  const std::string live = ".f.0003.exr.tmp-" + this_host() + "-1-0";  // init lives
+  const std::string other_host = ".f.0004.exr.tmp-elsewhere-4194305-3";
+  const std::string unknown_host = ".f.0005.exr.tmp-4194305-3";
+  for (const std::string& name : {dead, own, live, other_host, unknown_host, std::string("f.png")})
+    std::ofstream(dir / name) << "x";
+  CHECK(parse_temporary_name(dead)->writer_is_dead());
+  CHECK_FALSE(parse_temporary_name(live)->writer_is_dead());
+  CHECK_FALSE(parse_temporary_name(other_host)->writer_is_dead());
+  CHECK_FALSE(parse_temporary_name(unknown_host)->writer_is_dead());
+  CHECK(remove_stale_temporaries(dir.string()) == 1);
+  CHECK(!fs::exists(dir / dead));
+  CHECK(entries_in(dir) == 5);
+  CHECK(remove_own_temporaries(dir.string()) == 1);
+  CHECK(!fs::exists(dir / own));
+  CHECK(fs::exists(dir / live));
+  CHECK(fs::exists(dir / other_host));
+  CHECK(fs::exists(dir / "f.png"));
+  CHECK(remove_stale_temporaries((dir / "absent").string()) == 0);  // no directory: nothing
 }
 
 TEST_CASE("an atomic file replaces the old one only when committed", "[core][atomic]") {

@@ -9,7 +9,10 @@
 #include <cstring>
 #include <filesystem>
 
+#include <spdlog/spdlog.h>
+
 #include "core/error.h"
+#include "core/process_identity.h"
 
 namespace hv {
 
@@ -33,8 +36,8 @@ void fsync_directory(const std::string& file_path) {
 std::string temporary_path_for(const std::string& path) {
   static std::atomic<uint64_t> counter{0};
   const fs::path p(path);
-  const std::string name =
-      fmt::format(".{}{}{}-{}", p.filename().string(), kMarker, ::getpid(), counter.fetch_add(1));
+  const std::string name = fmt::format(".{}{}{}-{}-{}", p.filename().string(), kMarker, this_host(),
+                                       ::getpid(), counter.fetch_add(1));
   return (p.parent_path() / name).string();
 }
 
@@ -42,19 +45,64 @@ std::optional<TemporaryName> parse_temporary_name(std::string_view name) {
   if (name.size() < 2 || name[0] != '.') return std::nullopt;
   const size_t marker = name.rfind(kMarker);
   if (marker == std::string_view::npos || marker < 2) return std::nullopt;
-  const std::string_view numbers = name.substr(marker + kMarker.size());
-  const size_t dash = numbers.find('-');
-  if (dash == std::string_view::npos || dash == 0 || dash + 1 == numbers.size())
-    return std::nullopt;
+  // HOST-PID-N or PID-N: fields split at '-', which a host name (this_host) never holds.
+  std::string_view rest = name.substr(marker + kMarker.size());
+  std::string_view fields[3];
+  int count = 0;
+  while (true) {
+    if (count == 3) return std::nullopt;
+    const size_t dash = rest.find('-');
+    fields[count++] = rest.substr(0, dash);
+    if (dash == std::string_view::npos) break;
+    rest = rest.substr(dash + 1);
+  }
+  if (count < 2) return std::nullopt;
   auto all_digits = [](std::string_view s) {
-    return s.find_first_not_of("0123456789") == std::string_view::npos;
+    return !s.empty() && s.find_first_not_of("0123456789") == std::string_view::npos;
   };
-  if (!all_digits(numbers.substr(0, dash)) || !all_digits(numbers.substr(dash + 1)))
-    return std::nullopt;
+  const std::string_view pid = fields[count - 2];
+  if (!all_digits(pid) || !all_digits(fields[count - 1]) || pid.size() > 18) return std::nullopt;
   TemporaryName parsed;
+  if (count == 3) {
+    if (fields[0].empty()) return std::nullopt;
+    parsed.host = std::string(fields[0]);
+  }
   parsed.final_name = std::string(name.substr(1, marker - 1));
-  std::from_chars(numbers.data(), numbers.data() + dash, parsed.pid);
+  std::from_chars(pid.data(), pid.data() + pid.size(), parsed.pid);
   return parsed;
+}
+
+bool TemporaryName::is_own() const {
+  return host == this_host() && pid == ::getpid();
+}
+
+bool TemporaryName::writer_is_dead() const {
+  return host == this_host() && pid != ::getpid() && !process_exists(pid);
+}
+
+size_t remove_temporaries(const std::string& dir,
+                          const std::function<bool(const TemporaryName&)>& remove) {
+  size_t removed = 0;
+  std::error_code ec;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const auto temporary = parse_temporary_name(it->path().filename().string());
+    if (!temporary || !remove(*temporary)) continue;
+    std::error_code remove_error;
+    if (fs::remove(it->path(), remove_error)) ++removed;
+  }
+  return removed;
+}
+
+size_t remove_own_temporaries(const std::string& dir) {
+  return remove_temporaries(dir, [](const TemporaryName& t) { return t.is_own(); });
+}
+
+size_t remove_stale_temporaries(const std::string& dir) {
+  const size_t removed =
+      remove_temporaries(dir, [](const TemporaryName& t) { return t.writer_is_dead(); });
+  if (removed > 0)
+    spdlog::info("{}: removed {} temporary files that killed runs left", dir, removed);
+  return removed;
 }
 
 AtomicFile::AtomicFile(std::string path)

@@ -3,29 +3,48 @@
 // disk, renamed over the final name, and the directory flushed, so a crash, a kill or a full
 // disk leaves either the old file or the new one, never a torn one.
 //
-// Temporary names are `.NAME.tmp-PID-N` (N counts per process): unique per writer, so two
-// processes never share one, and recognizable, so a later run can tell its own leftovers from
-// another process's (temporary_owner).
+// Temporary names are `.NAME.tmp-HOST-PID-N` (N counts per process): unique per writer, so two
+// processes never share one, even on two hosts of a shared filesystem, and recognizable, so a
+// later run can tell its own leftovers from another process's, and a dead writer's from a live
+// one's (HOST is this_host() of core/process_identity.h, so a pid is only judged on its host).
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <string_view>
 
 namespace hv {
 
-// `.NAME.tmp-PID-N` beside `path`, unique per process and call.
+// `.NAME.tmp-HOST-PID-N` beside `path`, unique per process and call.
 std::string temporary_path_for(const std::string& path);
 
 // Whether a file name (no directory) has the form temporary_path_for gives, and of which
-// final name and process id.
+// final name, host and process id. The older form `.NAME.tmp-PID-N` (hv before the host was
+// added) parses with an empty host: its writer's host is unknown.
 struct TemporaryName {
   std::string final_name;
+  std::string host;
   int64_t pid = 0;
+
+  bool is_own() const;  // written by this process
+  // Written by a process of this host that no longer exists. A temporary of another host (or
+  // of unknown host) is never judged dead here: its pid means nothing on this host.
+  bool writer_is_dead() const;
 };
 std::optional<TemporaryName> parse_temporary_name(std::string_view file_name);
+
+// Removes the temporaries directly in `dir` for which `remove` says yes, and returns how many
+// went. Errors (a directory that cannot be listed, a file that cannot be removed) are ignored:
+// cleanup never turns a run's outcome into another failure.
+size_t remove_temporaries(const std::string& dir,
+                          const std::function<bool(const TemporaryName&)>& remove);
+// This process's own temporaries in `dir` (a failed run's cleanup).
+size_t remove_own_temporaries(const std::string& dir);
+// Temporaries in `dir` that dead writers of this host left (a killed run's leftovers), logged.
+size_t remove_stale_temporaries(const std::string& dir);
 
 class AtomicFile {
  public:
