@@ -14,7 +14,7 @@
 
 #include "render/cached_step_source.h"
 #include "render/frame_loop.h"
-#include "stream/interrupt.h"
+#include "core/interrupt.h"
 #include "test_stream_fakes.h"
 #include "tool_run.h"
 
@@ -189,7 +189,7 @@ TEST_CASE("an interrupted run keeps only complete frames and a rerun finishes it
         run_frame_loop(tiny_scene(), options_for(dir, schedule), source, renderer);
     CHECK(result.interrupted_by == SIGINT);
     CHECK(result.rendered == 3);  // frame 2 is finished, nothing after it is started
-    CHECK(result.exit_code() == ExitCode::partial);
+    CHECK(result.exit_code() == ExitCode::interrupted);  // 130
   }
   reset_interrupt();
   std::set<std::string> names;

@@ -136,7 +136,7 @@ TEST_CASE("SIGINT stops hv-render between frames and a rerun finishes the run",
   int status = 0;
   REQUIRE(waitpid(pid, &status, 0) == pid);
   REQUIRE(WIFEXITED(status));
-  CHECK(WEXITSTATUS(status) == 5);
+  CHECK(WEXITSTATUS(status) == 130);  // 128 + SIGINT, as a shell reports it
 
   // Only complete frames, numbered from 0 without a gap, and no temporary file.
   const std::vector<std::string> names = file_names(frames);

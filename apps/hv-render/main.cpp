@@ -164,12 +164,12 @@ int render(const RenderOptions& opt, const hv::CommonOptions& common) {
               : std::string());
     }
   }
-  if (result.interrupted_by != 0 && result.failed == 0) {
+  if (result.interrupted_by != 0) {
     spdlog::warn(
         "interrupted by signal {}: {} frames written; run again to finish (frames "
         "already written are kept)",
         result.interrupted_by, result.rendered);
-    return static_cast<int>(hv::ExitCode::partial);
+    return static_cast<int>(result.exit_code());  // 130 (SIGINT) or 143 (SIGTERM)
   }
 
   const hv::ExitCode code = result.exit_code();

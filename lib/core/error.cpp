@@ -16,6 +16,10 @@ const char* exit_code_name(ExitCode code) {
       return "corrupt store";
     case ExitCode::partial:
       return "partial result";
+    case ExitCode::interrupted:
+      return "interrupted (SIGINT)";
+    case ExitCode::terminated:
+      return "terminated (SIGTERM)";
   }
   return "unknown";
 }

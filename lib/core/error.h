@@ -21,6 +21,8 @@ enum class ExitCode : int {
   invalid_input = 3,  // invalid input data (a mesh, a series, a field)
   corrupt_store = 4,  // a store that fails verification
   partial = 5,        // some frames failed; the stats file lists them
+  interrupted = 130,  // stopped by SIGINT (128 + 2), work in flight finished (core/interrupt.h)
+  terminated = 143,   // stopped by SIGTERM (128 + 15)
 };
 
 const char* exit_code_name(ExitCode code);

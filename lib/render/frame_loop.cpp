@@ -164,7 +164,8 @@ const char* frame_status_name(FrameStatus status) {
 }
 
 ExitCode FrameLoopResult::exit_code() const {
-  if (failed == 0) return interrupted_by != 0 ? ExitCode::partial : ExitCode::ok;
+  if (interrupted_by != 0) return exit_code_for_signal(interrupted_by);
+  if (failed == 0) return ExitCode::ok;
   if (rendered + skipped > 0) return ExitCode::partial;
   for (const FrameRecord& f : frames)
     if (f.status == FrameStatus::failed) return f.error_code;
@@ -174,6 +175,10 @@ ExitCode FrameLoopResult::exit_code() const {
 FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& options,
                                StepSource& source, FrameRenderer& renderer) {
   check_frame_pattern(options.output_pattern);
+  // What killed runs left behind (their pids gone from this host) is removed; a live writer's
+  // temporaries stay, another host's too (core/atomic_file.h).
+  const std::string frame_dir = fs::path(options.output_pattern).parent_path().string();
+  remove_stale_temporaries(frame_dir.empty() ? "." : frame_dir);
   // SIGINT/SIGTERM are checked between frames: what counts is a signal during this run.
   std::optional<InterruptGuard> interrupts;
   if (options.handle_interrupts) {

@@ -21,7 +21,7 @@
 #include "store/host_step.h"
 #include "render/renderer.h"
 #include "render/scene.h"
-#include "stream/interrupt.h"
+#include "core/interrupt.h"
 #include "stream/step_cache.h"
 
 namespace hv {
@@ -131,8 +131,9 @@ struct FrameLoopResult {
   double total_s = 0.0;
   int interrupted_by = 0;  // the signal that stopped the loop early (frames after it absent)
 
-  // 0 when nothing failed; 5 (partial) when some frames failed and others are there, or the
-  // run was interrupted; the first failure's code when no frame could be produced.
+  // 130/143 when a signal stopped the run (core/interrupt.h); else 0 when nothing failed, 5
+  // (partial) when some frames failed and others are there, the first failure's code when no
+  // frame could be produced.
   ExitCode exit_code() const;
 };
 

@@ -1,4 +1,4 @@
-#include "stream/interrupt.h"
+#include "core/interrupt.h"
 
 #include <atomic>
 
@@ -11,11 +11,16 @@ static_assert(std::atomic<int>::is_always_lock_free);
 
 extern "C" void on_interrupt(int signal_number) {
   g_signal.store(signal_number);
-  // The next one of the same kind terminates as usual (signal() is async-signal-safe).
-  std::signal(signal_number, SIG_DFL);
+  // The next one terminates as usual (signal() is async-signal-safe).
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
 }
 
 }  // namespace
+
+ExitCode exit_code_for_signal(int signal_number) {
+  return static_cast<ExitCode>(128 + signal_number);
+}
 
 int interrupt_signal() {
   return g_signal.load();
