@@ -194,7 +194,7 @@ inline constexpr uint64_t kFixtureFingerprint = 0x1234abcd5678ef00ull;
 
 // Writes the fixture steps 0..step_count-1 as a store, the way hv-preprocess lays one out.
 inline Manifest write_fixture_store(const std::string& dir, int step_count, Codec codec) {
-  prepare_store_directory(dir, StoreOpenMode::force);
+  const PreparedStore prepared = prepare_store_directory(dir, StoreOpenMode::force, "tests");
   const StoreWriter writer(dir, kFixtureFingerprint, codec);
   const StepProduct base = fixture_step(0);
   Manifest m;

@@ -306,17 +306,35 @@ TEST_CASE("an interrupted preprocess resumed gives the uninterrupted store", "[p
   PreprocessOptions resume = options_for(series, dir.str("part.hvs"));
   resume.mode = StoreOpenMode::resume;
   const PreprocessReport report = preprocess_series(resume);
-  // Step 1 at least was finished before the failure (step 2 may have been in flight and
-  // finished too); step 0 is always recomputed as the base.
-  CHECK(report.steps_kept >= 1);
-  CHECK(report.steps_written >= 1);
+  // Steps 0 and 1 were finished before the failure (step 2 may have been in flight and
+  // finished too): they verify and are kept, base.chunk too.
+  CHECK(report.steps_kept >= 2);
   CHECK(report.steps_kept + report.steps_written == kSteps);
   require_same_store(dir.str("whole.hvs"), dir.str("part.hvs"));
 
-  // Other settings do not reuse the chunks.
+  // A complete store resumed is left as it is.
+  const auto base_time = fs::last_write_time(dir.str("part.hvs/base.chunk"));
+  const auto manifest_time = fs::last_write_time(dir.str("part.hvs/manifest.json"));
+  const PreprocessReport again = preprocess_series(resume);
+  CHECK(again.steps_kept == kSteps);
+  CHECK(again.steps_written == 0);
+  CHECK(fs::last_write_time(dir.str("part.hvs/base.chunk")) == base_time);
+  CHECK(fs::last_write_time(dir.str("part.hvs/manifest.json")) == manifest_time);
+
+  // Other settings: a complete store is refused, not rewritten; an unfinished one reuses no
+  // chunk.
   PreprocessOptions other = options_for(series, dir.str("part.hvs"));
   other.mode = StoreOpenMode::resume;
   other.settings.kd_leaf_cells = 8;
+  try {
+    preprocess_series(other);
+    FAIL("a store of other settings was resumed");
+  } catch (const Error& e) {
+    CHECK(e.code() == ExitCode::usage);
+    CHECK_THAT(e.what(), Catch::Contains("other settings") && Catch::Contains("--force"));
+  }
+  require_same_store(dir.str("whole.hvs"), dir.str("part.hvs"));
+  fs::remove(dir.str("part.hvs/manifest.json"));
   CHECK(preprocess_series(other).steps_kept == 0);
 }
 

@@ -11,6 +11,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/process_identity.h"
 #include "store/chunk_io.h"
 #include "store/store_reader.h"
 #include "store/store_validate.h"
@@ -54,6 +55,11 @@ ExitCode code_of(const std::function<void()>& fn) {
     return e.code();
   }
   return ExitCode::ok;
+}
+
+std::string file_text(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
 void flip_byte(const std::string& path, uint64_t offset) {
@@ -362,26 +368,53 @@ TEST_CASE("damage to any section, the header, the table or a file is detected", 
 TEST_CASE("an existing store is kept unless --force or --resume", "[store]") {
   TempDir dir("store_dirs");
   const std::string store = dir.str("s");
-  CHECK(prepare_store_directory(store, StoreOpenMode::fresh));  // created
+  CHECK(prepare_store_directory(store, StoreOpenMode::fresh).created);
   hv::test::write_fixture_store(store, 2, Codec::none);
   CHECK(code_of([&] { prepare_store_directory(store, StoreOpenMode::fresh); }) == ExitCode::usage);
   CHECK(std::filesystem::exists(store + "/manifest.json"));
 
-  // resume: the manifest and temporaries go, verified chunks stay.
-  const std::string half = hv::temporary_path_for(store + "/step_000005.chunk");
+  // resume: what a dead writer left goes, the manifest and the chunks stay.
+  const std::string half = store + "/.step_000005.chunk.tmp-" + hv::this_host() + "-4194305-7";
+  const std::string foreign_host = store + "/.step_000006.chunk.tmp-otherhost-4194305-8";
   { std::ofstream(half) << "half"; }
-  prepare_store_directory(store, StoreOpenMode::resume);
-  CHECK(!std::filesystem::exists(store + "/manifest.json"));
-  CHECK(!std::filesystem::exists(half));
+  { std::ofstream(foreign_host) << "half"; }
+  const std::string manifest_before = file_text(store + "/manifest.json");
+  {
+    const PreparedStore prepared = prepare_store_directory(store, StoreOpenMode::resume);
+    CHECK(!prepared.created);
+    CHECK(prepared.lock.held());
+    CHECK(std::filesystem::exists(prepared.lock.path()));
+    // Under the whole-store lock no other writer is at work: every leftover goes.
+    CHECK(!std::filesystem::exists(half));
+    CHECK(!std::filesystem::exists(foreign_host));
+    CHECK(file_text(store + "/manifest.json") == manifest_before);
+    // A second writer is refused while the first holds the store.
+    CHECK(code_of([&] { prepare_store_directory(store, StoreOpenMode::resume); }) ==
+          ExitCode::usage);
+  }
+  CHECK(!std::filesystem::exists(store + "/.hv-lock.store"));  // released
   const StoreWriter writer(store, hv::test::kFixtureFingerprint, Codec::none);
   CHECK(writer.verified_step_chunk(1).has_value());
+  CHECK(writer.verified_base_chunk().has_value());
   CHECK(!writer.verified_step_chunk(2).has_value());  // never written
+  REQUIRE(writer.existing_manifest().has_value());
+  CHECK(writer.existing_manifest()->steps.size() == 2);
   const StoreWriter other(store, 42, Codec::none);
   CHECK(!other.verified_step_chunk(1).has_value());  // other settings
+  CHECK(!other.verified_base_chunk().has_value());
   flip_byte(store + "/step_000001.chunk", 4096 + 3);
   CHECK(!writer.verified_step_chunk(1).has_value());  // damaged
 
-  // force: everything of the store goes.
+  // The manifest is written only when every chunk it lists is there with its size.
+  Manifest listed = *writer.existing_manifest();
+  listed.steps[1].chunk.bytes += 1;
+  CHECK_THROWS_WITH(writer.finish(listed),
+                    Catch::Contains("step_000001.chunk") && Catch::Contains("no manifest written"));
+  listed.steps[1].chunk.file = "step_000009.chunk";
+  CHECK_THROWS_WITH(writer.finish(listed), Catch::Contains("step_000009.chunk"));
+  CHECK(file_text(store + "/manifest.json") == manifest_before);
+
+  // force: everything of the store goes (the lock too, once released).
   prepare_store_directory(store, StoreOpenMode::force);
   CHECK(std::filesystem::is_empty(store));
 

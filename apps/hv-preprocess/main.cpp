@@ -90,6 +90,7 @@ int main(int argc, char** argv) {
                           : (force ? hv::StoreOpenMode::force : hv::StoreOpenMode::fresh);
     options.steps_in_flight = in_flight;
     options.progress = common.progress_mode();
+    options.handle_interrupts = true;  // SIGINT/SIGTERM: finish the steps in flight, exit 130/143
     // Failure injection for the tests: a real SIGKILL after N chunks (nothing is cleaned up).
     if (const char* kill_after = std::getenv("HV_TEST_KILL_AFTER_CHUNKS")) {
       const uint64_t limit = std::strtoull(kill_after, nullptr, 10);

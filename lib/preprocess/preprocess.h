@@ -73,6 +73,10 @@ struct PreprocessOptions {
   // tool's failure injection use it; an exception thrown here aborts the run like any other).
   std::function<void(uint64_t chunks_written)> after_chunk;
   std::string created_by = "hv-preprocess";
+  // SIGINT/SIGTERM stop the run (core/interrupt.h): no step is started after the signal, the
+  // steps in flight are finished and written, the run's temporaries removed, and the run
+  // throws Error(130 or 143). The previous handlers come back afterwards.
+  bool handle_interrupts = false;
 };
 
 struct PreprocessReport {
@@ -102,8 +106,11 @@ struct StepSource {
 
 // The store of `source` (options.series_path, steps and import are not used; the settings'
 // variables come from the source). Throws Error(invalid_input) naming the step for bad input,
-// Error(usage) for an existing store without --force/--resume; on failure no temporary file is
-// left, finished chunks stay for --resume, and no manifest is written.
+// Error(usage) for an existing store without --force/--resume or one another writer holds
+// (store/store_lock.h); on failure none of this run's temporary files is left, finished chunks
+// stay for --resume, and no manifest is written. --resume keeps every chunk that verifies with
+// the run's settings (base.chunk included) and the manifest of a complete store; a store made
+// with other settings is refused (Error(usage)) rather than rewritten.
 PreprocessReport preprocess_source(const StepSource& source, const PreprocessOptions& options);
 
 }  // namespace hv

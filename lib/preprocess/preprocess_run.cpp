@@ -18,6 +18,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/interrupt.h"
 #include "core/parallel.h"
 #include "core/parse.h"
 #include "preprocess/preprocess.h"
@@ -48,6 +49,22 @@ void run_whole(Work&& work) {
   group.run_and_wait(std::forward<Work>(work));
 }
 
+const char* signal_name(int signal_number) {
+  return signal_number == SIGINT ? "SIGINT" : signal_number == SIGTERM ? "SIGTERM" : "a signal";
+}
+
+// Whether any step chunk is in the directory (what --resume could reuse).
+bool has_step_chunk(const std::string& dir) {
+  std::error_code ec;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.rfind("step_", 0) == 0 && name.size() > 6 &&
+        name.compare(name.size() - 6, 6, ".chunk") == 0)
+      return true;
+  }
+  return false;
+}
+
 }  // namespace
 
 PreprocessReport preprocess_source(const StepSource& source, const PreprocessOptions& options) {
@@ -71,7 +88,15 @@ PreprocessReport preprocess_source(const StepSource& source, const PreprocessOpt
   const std::string settings_text = settings_json.dump();
   const uint64_t fingerprint = xxhash64(settings_text.data(), settings_text.size());
 
-  const bool created = prepare_store_directory(options.output, options.mode);
+  std::optional<InterruptGuard> interrupts;
+  if (options.handle_interrupts) {
+    reset_interrupt();
+    interrupts.emplace();
+  }
+  auto stop_requested = [&] { return interrupts && interrupt_requested(); };
+
+  PreparedStore prepared = prepare_store_directory(options.output, options.mode);
+  const bool created = prepared.created;
   const StoreWriter writer(options.output, fingerprint, options.codec);
   PreprocessReport report;
   report.steps = source_steps.size();
@@ -148,24 +173,84 @@ PreprocessReport preprocess_source(const StepSource& source, const PreprocessOpt
   }
   manifest.steps.resize(source_steps.size());
 
+  // --resume: what is there already and verifies with this run's settings stays as it is.
+  std::optional<ManifestChunk> kept_base;
+  std::vector<std::optional<ManifestChunk>> kept(source_steps.size());
+  if (options.mode == StoreOpenMode::resume) {
+    const std::optional<Manifest> existing = writer.existing_manifest();
+    if (existing && existing->fingerprint != fingerprint)
+      fail(ExitCode::usage,
+           "{}: the store was made with other settings (fingerprint {}, this run {}); --resume "
+           "finishes a store with the same input and settings; pass --force to rebuild it",
+           options.output, checksum_hex(existing->fingerprint), checksum_hex(fingerprint));
+    kept_base = writer.verified_base_chunk();
+    parallel_for(0, int64_t(source_steps.size()), [&](int64_t i) {
+      if (!stop_requested()) kept[size_t(i)] = writer.verified_step_chunk(size_t(i));
+    });
+    bool complete = existing && kept_base && existing->steps.size() == source_steps.size();
+    if (complete) {
+      const auto same = [](const ManifestChunk& a, const ManifestChunk& b) {
+        return a.file == b.file && a.bytes == b.bytes && a.checksum == b.checksum;
+      };
+      complete = same(existing->base, *kept_base);
+      for (size_t i = 0; complete && i < source_steps.size(); ++i)
+        complete = kept[i] && same(existing->steps[i].chunk, *kept[i]) &&
+                   existing->steps[i].source_index == source_steps[i];
+    }
+    if (complete) {
+      spdlog::info("{}: complete, every chunk verifies; nothing to do", options.output);
+      report.steps_kept = source_steps.size();
+      report.base_bytes = existing->base.bytes;
+      report.store_bytes = existing->total_bytes();
+      report.wall_s = seconds_since(run_start);
+      return report;
+    }
+  }
+
+  auto throw_interrupted = [&] {
+    const int signal_number = interrupt_signal();
+    fail(exit_code_for_signal(signal_number),
+         "interrupted by {}: {} of {} steps are in the store; run again with --resume to finish "
+         "it",
+         signal_name(signal_number), report.steps_written + report.steps_kept, source_steps.size());
+  };
+
   Progress progress("preprocess", source_steps.size(), options.progress);
   try {
-    // Step 0 first: it is the base every other step is a delta against. It is always
-    // recomputed (also on --resume), which is deterministic and gives the same bytes.
+    // Step 0 first: it is the base every other step is a delta against. It is computed on
+    // --resume too (deterministic, the same bytes), but written only where its chunks do not
+    // verify.
+    if (stop_requested()) throw_interrupted();
     StageTimes times0;
     const StepProduct base = compute(0, nullptr, times0);
-    {
+    if (kept_base) {
+      // A base that verifies but differs from this build's would make every new delta wrong.
+      const ChunkWriteResult again =
+          encode_base_chunk(base, fingerprint, options.codec).file_checksum();
+      if (again.file_size != kept_base->bytes || again.file_checksum != kept_base->checksum)
+        fail(ExitCode::usage,
+             "{}/{}: verifies, but differs from the base this build computes for step 0 (made by "
+             "another hv version?); pass --force to rebuild the store",
+             options.output, kBaseChunkName);
+      manifest.base = *kept_base;
+    } else {
       const auto start = Clock::now();
       manifest.base = writer.write_base(base);
       times0.write_s += seconds_since(start);
     }
-    const ManifestChunk chunk0 = write(base, base, times0);
-    manifest.steps[0] = {0, source_steps[0], source.times[size_t(source_steps[0])], chunk0};
-    log_step(base, times0, chunk0);
+    const int64_t source0 = source_steps[0];
+    if (kept[0]) {
+      manifest.steps[0] = {0, source0, source.times[size_t(source0)], *kept[0]};
+      ++report.steps_kept;
+    } else {
+      const ManifestChunk chunk0 = write(base, base, times0);
+      manifest.steps[0] = {0, source0, source.times[size_t(source0)], chunk0};
+      log_step(base, times0, chunk0);
+      report.steps_written = 1;
+      note_chunk();
+    }
     report.times.add(times0);
-    report.steps_written = 1;
     report.counters = base.counters;
-    note_chunk();
     progress.advance();
 
     for (const StepBlock& b : base.blocks) {
@@ -185,9 +270,15 @@ PreprocessReport preprocess_source(const StepSource& source, const PreprocessOpt
     int tokens =
         options.steps_in_flight > 0 ? options.steps_in_flight : std::clamp(thread_count(), 1, 3);
     size_t next = 1;
+    auto keep = [&](size_t index) {
+      const int64_t from = source_steps[index];
+      manifest.steps[index] = {int64_t(index), from, source.times[size_t(from)], *kept[index]};
+      ++report.steps_kept;
+      spdlog::info("step {}: kept the verified chunk {}", from, kept[index]->file);
+      progress.advance();
+    };
     struct Done {
       size_t index = 0;
-      bool kept = false;
       ManifestChunk chunk;
       StageTimes times;
       StepCounters counters;
@@ -196,7 +287,10 @@ PreprocessReport preprocess_source(const StepSource& source, const PreprocessOpt
         static_cast<size_t>(tokens),
         tbb::make_filter<void, size_t>(tbb::filter_mode::serial_in_order,
                                        [&](tbb::flow_control& fc) -> size_t {
-                                         if (next >= source_steps.size()) {
+                                         while (next < source_steps.size() && kept[next])
+                                           keep(next++);
+                                         // After a signal no step is started.
+                                         if (next >= source_steps.size() || stop_requested()) {
                                            fc.stop();
                                            return 0;
                                          }
@@ -206,13 +300,6 @@ PreprocessReport preprocess_source(const StepSource& source, const PreprocessOpt
                                            [&](size_t index) {
                                              Done done;
                                              done.index = index;
-                                             if (options.mode == StoreOpenMode::resume) {
-                                               if (auto kept = writer.verified_step_chunk(index)) {
-                                                 done.kept = true;
-                                                 done.chunk = *kept;
-                                                 return done;
-                                               }
-                                             }
                                              run_whole([&] {
                                                const StepProduct product =
                                                    compute(index, &base, done.times);
@@ -226,39 +313,29 @@ PreprocessReport preprocess_source(const StepSource& source, const PreprocessOpt
               const int64_t from = source_steps[done.index];
               manifest.steps[done.index] = {int64_t(done.index), from, source.times[size_t(from)],
                                             done.chunk};
-              if (done.kept) {
-                ++report.steps_kept;
-                spdlog::info("step {}: kept the verified chunk {}", from, done.chunk.file);
-              } else {
-                ++report.steps_written;
-                report.times.add(done.times);
-                StepCounters& c = report.counters;
-                c.flipped_cells += done.counters.flipped_cells;
-                c.steiner_points += done.counters.steiner_points;
-                c.gradient_widened += done.counters.gradient_widened;
-                c.gradient_fallbacks += done.counters.gradient_fallbacks;
-                c.cell_to_point_arrays += done.counters.cell_to_point_arrays;
-                note_chunk();
-              }
+              ++report.steps_written;
+              report.times.add(done.times);
+              StepCounters& c = report.counters;
+              c.flipped_cells += done.counters.flipped_cells;
+              c.steiner_points += done.counters.steiner_points;
+              c.gradient_widened += done.counters.gradient_widened;
+              c.gradient_fallbacks += done.counters.gradient_fallbacks;
+              c.cell_to_point_arrays += done.counters.cell_to_point_arrays;
+              note_chunk();
               progress.advance();
             }));
+    if (stop_requested()) throw_interrupted();
     writer.finish(manifest);
   } catch (...) {
     progress.finish();
     std::error_code ec;
-    bool any_chunk = false;
-    for (const auto& entry : fs::directory_iterator(options.output, ec)) {
-      const std::string name = entry.path().filename().string();
-      if (const auto temporary = parse_temporary_name(name)) {
-        if (temporary->pid == ::getpid()) fs::remove(entry.path(), ec);  // ours alone
-      } else if (name != kBaseChunkName) {
-        any_chunk = true;
-      }
-    }
+    remove_own_temporaries(options.output);
+    const bool any_chunk = has_step_chunk(options.output);
     if (created && !any_chunk) {
       fs::remove(fs::path(options.output) / kBaseChunkName, ec);
-      fs::remove(options.output, ec);
-    } else if (any_chunk) {
+      prepared.lock.release();
+      fs::remove(options.output, ec);  // only when empty: another process may have come since
+    } else if (any_chunk && !fs::exists(fs::path(options.output) / kManifestName, ec)) {
       spdlog::warn("{}: unfinished store (no manifest); finished chunks are kept for --resume",
                    options.output);
     }

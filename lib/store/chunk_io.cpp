@@ -128,7 +128,8 @@ void ChunkBuilder::add(SectionKind kind, uint32_t variable, std::vector<uint8_t>
   sections_.push_back(std::move(pending));
 }
 
-ChunkWriteResult ChunkBuilder::write(const std::string& path) const {
+template <typename Emit>
+ChunkWriteResult ChunkBuilder::emit_file(Emit&& sink) const {
   HV_CHECK(sections_.size() <= kMaxSections);
   std::vector<SectionEntry> table;
   uint64_t offset =
@@ -156,13 +157,12 @@ ChunkWriteResult ChunkBuilder::write(const std::string& path) const {
   header.table_checksum = xxhash64(table.data(), table.size() * sizeof(SectionEntry));
   header.header_checksum = xxhash64(&header, offsetof(ChunkHeader, header_checksum));
 
-  AtomicFile file(path);
   std::unique_ptr<XXH64_state_t, decltype(&XXH64_freeState)> state(XXH64_createState(),
                                                                    XXH64_freeState);
   XXH64_reset(state.get(), 0);
   uint64_t written = 0;
   auto emit = [&](const void* data, uint64_t size) {
-    file.write(data, size);
+    sink(data, size);
     XXH64_update(state.get(), data, size);
     written += size;
   };
@@ -174,8 +174,19 @@ ChunkWriteResult ChunkBuilder::write(const std::string& path) const {
     emit(sections_[i].stored.data(), sections_[i].stored.size());
   }
   if (written < file_size) emit(zeros.data(), file_size - written);
-  file.commit();
   return {file_size, XXH64_digest(state.get())};
+}
+
+ChunkWriteResult ChunkBuilder::write(const std::string& path) const {
+  AtomicFile file(path);
+  const ChunkWriteResult result =
+      emit_file([&](const void* data, uint64_t size) { file.write(data, size); });
+  file.commit();
+  return result;
+}
+
+ChunkWriteResult ChunkBuilder::file_checksum() const {
+  return emit_file([](const void*, uint64_t) {});
 }
 
 // ---- reading ---------------------------------------------------------------------------------

@@ -115,6 +115,8 @@ class ChunkBuilder {
   // Compresses with zstd when asked and when that makes the section smaller.
   void add(SectionKind kind, uint32_t variable, std::vector<uint8_t> raw, Codec codec);
   ChunkWriteResult write(const std::string& path) const;
+  // The size and xxhash64 of the file write() would write, without writing it.
+  ChunkWriteResult file_checksum() const;
 
   struct Pending {
     SectionEntry entry;
@@ -123,6 +125,10 @@ class ChunkBuilder {
   const std::vector<Pending>& sections() const { return sections_; }
 
  private:
+  // Hands the file's bytes, in order, to `emit(data, size)`; returns the file's size and hash.
+  template <typename Emit>
+  ChunkWriteResult emit_file(Emit&& emit) const;
+
   ChunkKind kind_;
   int64_t step_;
   uint64_t fingerprint_;

@@ -2,9 +2,12 @@
 
 #include <filesystem>
 
+#include <spdlog/spdlog.h>
+
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "store/chunk_io.h"
+#include "store/store_lock.h"
 #include "store/store_sections.h"
 
 namespace hv {
@@ -13,19 +16,37 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// A store holds its manifest, chunks, and temporaries of either (core/atomic_file.h).
+// A store holds its manifest, chunks, writer locks, and temporaries of any of these.
 bool is_store_name(const std::string& name) {
   const std::string suffix = ".chunk";
-  return name == kManifestName ||
+  return name == kManifestName || is_lock_file_name(name) ||
          (name.size() > suffix.size() &&
           name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0);
 }
 
-bool is_store_file(const fs::path& path) {
-  const std::string name = path.filename().string();
+bool is_store_file(const std::string& name) {
   if (const auto temporary = parse_temporary_name(name))
     return is_store_name(temporary->final_name);
   return is_store_name(name);
+}
+
+std::optional<ManifestChunk> verified_chunk(const std::string& dir, const std::string& name,
+                                            ChunkKind kind, int64_t step, uint64_t fingerprint) {
+  const std::string path = (fs::path(dir) / name).string();
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) return std::nullopt;
+  try {
+    const ChunkFile chunk = ChunkFile::open(path);
+    const ChunkHeader& h = chunk.header();
+    if (h.chunk_kind != static_cast<uint32_t>(kind) || h.step != step ||
+        h.fingerprint != fingerprint) {
+      return std::nullopt;
+    }
+    for (const SectionEntry& entry : chunk.sections()) chunk.read(entry);
+    return ManifestChunk{name, h.file_size, file_xxhash64(path)};
+  } catch (const Error&) {
+    return std::nullopt;
+  }
 }
 
 }  // namespace
@@ -34,41 +55,62 @@ std::string step_chunk_name(size_t step) {
   return fmt::format("step_{:06d}.chunk", step);
 }
 
-bool prepare_store_directory(const std::string& dir, StoreOpenMode mode) {
+PreparedStore prepare_store_directory(const std::string& dir, StoreOpenMode mode,
+                                      const std::string& tool) {
+  PreparedStore prepared;
   std::error_code ec;
   if (!fs::exists(dir, ec)) {
-    fs::create_directories(dir, ec);
+    prepared.created = fs::create_directories(dir, ec);
     if (ec) fail(ExitCode::runtime, "{}: cannot create the store directory: {}", dir, ec.message());
-    return true;
-  }
-  if (!fs::is_directory(dir, ec)) {
+  } else if (!fs::is_directory(dir, ec)) {
     fail(ExitCode::usage, "{}: exists and is not a directory", dir);
   }
+  // Everything below looks at the directory under the lock, so that what it decides still
+  // holds when the run writes.
+  prepared.lock = lock_store(dir, kWholeStoreRole, tool);
   bool store_like = false, foreign = false;
   for (const auto& entry : fs::directory_iterator(dir)) {
-    (is_store_file(entry.path()) ? store_like : foreign) = true;
+    const std::string name = entry.path().filename().string();
+    if (is_lock_file_name(name)) continue;
+    (is_store_file(name) ? store_like : foreign) = true;
   }
-  if (!store_like && !foreign) return false;  // an empty directory
   if (foreign) {
     fail(ExitCode::usage,
          "{}: exists and holds files that are not part of a store; refusing to "
          "touch it",
          dir);
   }
+  // Under the whole-store lock no other writer is at work: any temporary but this process's
+  // own is what a killed or failed run left.
+  const size_t leftovers =
+      remove_temporaries(dir, [](const TemporaryName& t) { return !t.is_own(); });
+  if (leftovers > 0)
+    spdlog::info("{}: removed {} temporary files that earlier runs left", dir, leftovers);
+  bool any_store_file = false;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    if (!is_lock_file_name(entry.path().filename().string())) any_store_file = true;
+  }
+  if (!any_store_file) return prepared;  // empty, or only leftovers
   if (mode == StoreOpenMode::fresh) {
     fail(ExitCode::usage,
          "{}: a store exists there; pass --force to overwrite it or --resume to "
          "finish it",
          dir);
   }
-  // The manifest goes first: from here on the directory is an unfinished store.
-  fs::remove(fs::path(dir) / kManifestName, ec);
-  for (const auto& entry : fs::directory_iterator(dir)) {
-    const std::string name = entry.path().filename().string();
-    const bool temporary = parse_temporary_name(name).has_value();
-    if (mode == StoreOpenMode::force || temporary) fs::remove(entry.path(), ec);
+  if (mode == StoreOpenMode::force) {
+    // The manifest goes first: from here on the directory is an unfinished store.
+    if (fs::exists(fs::path(dir) / kManifestName, ec) &&
+        !fs::remove(fs::path(dir) / kManifestName, ec)) {
+      fail(ExitCode::runtime, "{}/{}: cannot remove: {}", dir, kManifestName, ec.message());
+    }
+    for (const auto& entry : fs::directory_iterator(dir)) {
+      const std::string name = entry.path().filename().string();
+      if (is_lock_file_name(name) || parse_temporary_name(name)) continue;
+      if (!fs::remove(entry.path(), ec))
+        fail(ExitCode::runtime, "{}: cannot remove: {}", entry.path().string(), ec.message());
+    }
   }
-  return false;
+  return prepared;
 }
 
 ManifestChunk StoreWriter::write_base(const StepProduct& base) const {
@@ -85,25 +127,40 @@ ManifestChunk StoreWriter::write_step(const StepProduct& step, const StepProduct
 }
 
 std::optional<ManifestChunk> StoreWriter::verified_step_chunk(size_t step) const {
-  const std::string name = step_chunk_name(step);
-  const std::string path = (fs::path(dir_) / name).string();
+  return verified_chunk(dir_, step_chunk_name(step), ChunkKind::step, static_cast<int64_t>(step),
+                        fingerprint_);
+}
+
+std::optional<ManifestChunk> StoreWriter::verified_base_chunk() const {
+  return verified_chunk(dir_, kBaseChunkName, ChunkKind::base, -1, fingerprint_);
+}
+
+std::optional<Manifest> StoreWriter::existing_manifest() const {
   std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) return std::nullopt;
+  if (!fs::exists(fs::path(dir_) / kManifestName, ec)) return std::nullopt;
   try {
-    const ChunkFile chunk = ChunkFile::open(path);
-    const ChunkHeader& h = chunk.header();
-    if (h.chunk_kind != static_cast<uint32_t>(ChunkKind::step) ||
-        h.step != static_cast<int64_t>(step) || h.fingerprint != fingerprint_) {
-      return std::nullopt;
-    }
-    for (const SectionEntry& entry : chunk.sections()) chunk.read(entry);
-    return ManifestChunk{name, h.file_size, file_xxhash64(path)};
+    return read_manifest(dir_);
   } catch (const Error&) {
     return std::nullopt;
   }
 }
 
 void StoreWriter::finish(const Manifest& manifest) const {
+  auto check = [&](const ManifestChunk& chunk) {
+    const fs::path path = fs::path(dir_) / chunk.file;
+    std::error_code ec;
+    const uint64_t size = fs::file_size(path, ec);
+    if (ec)
+      fail(ExitCode::runtime, "{}: gone before the manifest was written ({}); no manifest written",
+           path.string(), ec.message());
+    if (size != chunk.bytes)
+      fail(ExitCode::runtime,
+           "{}: {} bytes where {} were written (changed by another process?); no manifest "
+           "written",
+           path.string(), size, chunk.bytes);
+  };
+  check(manifest.base);
+  for (const ManifestStep& step : manifest.steps) check(step.chunk);
   write_manifest(dir_, manifest);
 }
 

@@ -1,13 +1,15 @@
 // StoreWriter: lays a store out on disk (DESIGN.md decision 6). Each chunk is written to a
 // temporary name and renamed into place; the manifest is written last, so a directory without
 // manifest.json is an unfinished store that no reader accepts. prepare_store_directory()
-// decides what happens to an existing directory (refuse, --force, --resume).
+// takes the store's writer lock and decides what happens to an existing directory (refuse,
+// --force, --resume). docs/reliability.md has what this promises.
 #pragma once
 
 #include <cstdint>
 #include <optional>
 #include <string>
 
+#include "core/writer_lock.h"
 #include "store/chunk_format.h"
 #include "store/manifest.h"
 #include "store/store_types.h"
@@ -16,11 +18,20 @@ namespace hv {
 
 enum class StoreOpenMode { fresh, force, resume };
 
-// fresh: the directory must not exist or be empty (else Error(usage)); force: an existing
-// store's files are removed (the manifest first) — a non-empty directory that is no store is
-// refused; resume: the manifest and temporary files go, finished chunks stay for reuse.
-// Returns whether the directory was created.
-bool prepare_store_directory(const std::string& dir, StoreOpenMode mode);
+struct PreparedStore {
+  WriterLock lock;       // the whole-store lock (store/store_lock.h), held while this lives
+  bool created = false;  // the directory was made by this call
+};
+
+// Makes the directory when there is none and takes the whole-store lock (Error(usage) naming
+// the other writer when one is at work). A directory holding files that are not part of a
+// store is refused (Error(usage)). Then temporaries that earlier writers left are removed
+// (under the lock no other writer can be at work), and:
+//   fresh: the directory must hold no store (else Error(usage));
+//   force: the store's files are removed, the manifest first;
+//   resume: nothing else is touched (the run keeps what verifies and replaces the rest).
+PreparedStore prepare_store_directory(const std::string& dir, StoreOpenMode mode,
+                                      const std::string& tool = "hv-preprocess");
 
 std::string step_chunk_name(size_t step);  // "step_000042.chunk"
 
@@ -35,8 +46,14 @@ class StoreWriter {
   // A finished chunk of this run that verifies (header, table, every section checksum, the
   // settings fingerprint and the step index); nullopt otherwise.
   std::optional<ManifestChunk> verified_step_chunk(size_t step) const;
+  // The same for base.chunk.
+  std::optional<ManifestChunk> verified_base_chunk() const;
+  // The store's manifest when there is one that parses; nullopt otherwise.
+  std::optional<Manifest> existing_manifest() const;
 
-  void finish(const Manifest& manifest) const;  // writes the manifest last
+  // Writes the manifest last, atomically, after checking that every chunk it lists is in
+  // place with the size it lists (Error(runtime) naming the file otherwise; nothing written).
+  void finish(const Manifest& manifest) const;
   const std::string& directory() const { return dir_; }
 
  private:
