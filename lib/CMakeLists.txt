@@ -26,7 +26,16 @@ if(NOT "${HV_XXHASH_INCLUDE}" STREQUAL "/usr/include")
 endif()
 
 hv_library(hv_preprocess preprocess PUBLIC hv_store)
-hv_library(hv_import import PUBLIC hv_preprocess PRIVATE ${VTK_LIBRARIES})
+
+# Readers of what solvers write: VTK XML through VTK 9.1, CGNS through Debian's libcgns 3.4 (on
+# serial HDF5), AMReX plotfiles directly, and their pairing into one series.
+find_path(HV_CGNS_INCLUDE cgnslib.h REQUIRED)
+find_library(HV_CGNS_LIB cgns REQUIRED)
+hv_library(hv_import import PUBLIC hv_preprocess PRIVATE ${VTK_LIBRARIES} ${HV_CGNS_LIB})
+if(NOT "${HV_CGNS_INCLUDE}" STREQUAL "/usr/include")
+  target_include_directories(hv_import PRIVATE ${HV_CGNS_INCLUDE})
+endif()
+
 hv_library(hv_image image PUBLIC hv_core hv_kernels PRIVATE OpenImageIO::OpenImageIO)
 hv_library(hv_inspect inspect PUBLIC hv_store hv_image)
 
@@ -37,9 +46,9 @@ if(HV_HAVE_CUDA AND TARGET hv_stream)
   target_link_libraries(hv_stream PRIVATE CUDA::cudart)
 endif()
 
-# hv-synth's synthetic datasets: the generator (no VTK, for GPU-side drivers) and its writer
-# through VTK's XML writers.
-hv_library(hv_synth synth PUBLIC hv_import PRIVATE ${VTK_LIBRARIES})
+# hv-synth's synthetic datasets: the generator (no VTK, for GPU-side drivers) and its writers
+# through VTK's XML writers, or the CGNS library and plotfiles (--format cgns).
+hv_library(hv_synth synth PUBLIC hv_import PRIVATE ${VTK_LIBRARIES} ${HV_CGNS_LIB})
 
 # The CUDA backend: the launch code of lib/render/cuda (*.cu), over the kernels/ headers.
 if(HV_HAVE_CUDA)
