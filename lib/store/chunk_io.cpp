@@ -28,18 +28,30 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-// Reads exactly `size` bytes at `offset`; false on a short read.
-bool read_at(int fd, void* data, uint64_t size, uint64_t offset) {
+// Reads exactly `size` bytes at `offset`: 0, kEndOfFile when the file ends first, or the errno
+// of a failed read (EIO from a failing disk is not damage to the store, and is named as such).
+constexpr int kEndOfFile = -1;
+int read_at(int fd, void* data, uint64_t size, uint64_t offset) {
   auto* p = static_cast<uint8_t*>(data);
   while (size > 0) {
     const ssize_t n = ::pread(fd, p, size, static_cast<off_t>(offset));
     if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) return false;
+    if (n < 0) return errno;
+    if (n == 0) return kEndOfFile;
     p += n;
     size -= static_cast<uint64_t>(n);
     offset += static_cast<uint64_t>(n);
   }
-  return true;
+  return 0;
+}
+
+// Fails for a read_at result that is not 0: Error(runtime) naming the errno for an I/O error,
+// Error(corrupt_store) for a file that ends early.
+void require_read(int result, const std::string& where, const char* what) {
+  if (result == 0) return;
+  if (result == kEndOfFile)
+    fail(ExitCode::corrupt_store, "{}: {}: the file ends early", where, what);
+  fail(ExitCode::runtime, "{}: {}: read failed: {}", where, what, std::strerror(result));
 }
 
 }  // namespace
@@ -234,7 +246,7 @@ ChunkFile ChunkFile::open(const std::string& path, uint64_t expected_size) {
     corrupt(fmt::format("file of {} bytes is shorter than the 64-byte header", actual_size));
   }
   ChunkHeader& h = chunk.header_;
-  if (!read_at(chunk.fd_, &h, sizeof h, 0)) corrupt("cannot read the header");
+  require_read(read_at(chunk.fd_, &h, sizeof h, 0), path, "header");
   if (std::memcmp(h.magic, kChunkMagic, sizeof h.magic) != 0) corrupt("bad magic (not a chunk)");
   if (xxhash64(&h, offsetof(ChunkHeader, header_checksum)) != h.header_checksum) {
     corrupt("header checksum mismatch");
@@ -261,9 +273,10 @@ ChunkFile ChunkFile::open(const std::string& path, uint64_t expected_size) {
   const uint64_t table_end = h.table_offset + uint64_t(h.section_count) * sizeof(SectionEntry);
   if (table_end > actual_size) corrupt("section table runs past the end of the file");
   chunk.sections_.resize(h.section_count);
-  if (h.section_count > 0 && !read_at(chunk.fd_, chunk.sections_.data(),
-                                      h.section_count * sizeof(SectionEntry), h.table_offset)) {
-    corrupt("cannot read the section table");
+  if (h.section_count > 0) {
+    require_read(read_at(chunk.fd_, chunk.sections_.data(), h.section_count * sizeof(SectionEntry),
+                         h.table_offset),
+                 path, "section table");
   }
   if (xxhash64(chunk.sections_.data(), h.section_count * sizeof(SectionEntry)) !=
       h.table_checksum) {
@@ -326,9 +339,9 @@ std::vector<uint8_t> ChunkFile::read(const SectionEntry& entry, SectionTiming* t
   // Sizes were bounded by the file size at open; raw_size is bounded below before allocating.
   const auto read_start = std::chrono::steady_clock::now();
   std::vector<uint8_t> stored(entry.size);
-  if (entry.size > 0 && !read_at(fd_, stored.data(), entry.size, entry.offset)) {
-    fail(ExitCode::corrupt_store, "{}: short read", describe(entry));
-  }
+  if (entry.size > 0)
+    require_read(read_at(fd_, stored.data(), entry.size, entry.offset), describe(entry),
+                 "stored bytes");
   if (xxhash64(stored.data(), stored.size()) != entry.checksum) {
     fail(ExitCode::corrupt_store, "{}: checksum mismatch", describe(entry));
   }

@@ -4,6 +4,9 @@
 #include <chrono>
 #include <filesystem>
 #include <mutex>
+#include <optional>
+
+#include <spdlog/spdlog.h>
 
 #include "core/error.h"
 #include "store/chunk_io.h"
@@ -95,14 +98,25 @@ std::pair<float, float> StoreReader::value_range(size_t variable) const {
   HV_CHECK(variable < state_->manifest.variables.size());
   bool any = false;
   float lo = 0.0f, hi = 0.0f;
+  std::optional<Error> first_error;
   for (size_t step = 0; step < step_count(); ++step) {
-    const StepSummary summary = read_summary(step);
+    // A step that cannot be read fails its own frames later; the range comes from the rest.
+    StepSummary summary;
+    try {
+      summary = read_summary(step);
+    } catch (const Error& e) {
+      spdlog::warn("value range of {}: step {} left out: {}",
+                   state_->manifest.variables[variable].name, step, e.what());
+      if (!first_error) first_error = e;
+      continue;
+    }
     const StepSummaryVariable& v = summary.variables.at(variable);
     if (v.value_min == 0.0f && v.value_max == 0.0f) continue;  // no finite value
     lo = any ? std::min(lo, v.value_min) : v.value_min;
     hi = any ? std::max(hi, v.value_max) : v.value_max;
     any = true;
   }
+  if (!any && first_error) throw *first_error;  // no step could be read
   return {lo, hi};
 }
 

@@ -49,7 +49,8 @@ class StoreReader {
   StepSummary read_summary(size_t step) const;
   // Min and max of variable `variable` over every step, from the summary sections alone (a
   // few KiB per step): the renderer's automatic colour range, the same for every piece of a
-  // movie. Steps without a finite value (range 0, 0) count only when all are such.
+  // movie. Steps without a finite value (range 0, 0) count only when all are such; steps whose
+  // summary cannot be read are left out (logged), unless no step can be read.
   std::pair<float, float> value_range(size_t variable) const;
   // Every block and variable of a step (gradients included), for hv-inspect and tests.
   StepProduct read_product(size_t step) const;
