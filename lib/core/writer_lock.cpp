@@ -205,6 +205,7 @@ WriterLock WriterLock::acquire(const std::string& dir, const std::string& role,
       taken = ::stat(mine.c_str(), &info) == 0 && info.st_nlink == 2;
     }
     ::unlink(mine.c_str());
+    if (!taken && link_error == ENOENT) continue;  // the private file went (a cleanup): again
     if (taken) {
       WriterLock lock;
       lock.path_ = lock_path;

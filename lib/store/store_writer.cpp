@@ -81,9 +81,11 @@ PreparedStore prepare_store_directory(const std::string& dir, StoreOpenMode mode
          dir);
   }
   // Under the whole-store lock no other writer is at work: any temporary but this process's
-  // own is what a killed or failed run left.
-  const size_t leftovers =
-      remove_temporaries(dir, [](const TemporaryName& t) { return !t.is_own(); });
+  // own is what a killed or failed run left. A lock taker's private file is another matter:
+  // a process that is about to be refused may be writing it right now.
+  const size_t leftovers = remove_temporaries(dir, [](const TemporaryName& t) {
+    return is_lock_file_name(t.final_name) ? t.writer_is_dead() : !t.is_own();
+  });
   if (leftovers > 0)
     spdlog::info("{}: removed {} temporary files that earlier runs left", dir, leftovers);
   bool any_store_file = false;
