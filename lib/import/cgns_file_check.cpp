@@ -3,6 +3,7 @@
 #include <cgns_io.h>
 #include <cgnslib.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <cstring>
@@ -144,14 +145,20 @@ class TreeScan {
         rank > CGIO_MAX_DIMENSIONS)
       bad(n.path, "cannot read the node's dimensions");
     int64_t count = rank == 0 ? 0 : 1;
-    for (int d = 0; d < rank; ++d) count *= dims[d];
+    for (int d = 0; d < rank; ++d) {
+      if (dims[d] < 0) bad(n.path, "has a negative dimension");
+      // Saturated: a count this large is refused by every caller, and never overflows.
+      count =
+          dims[d] != 0 && count > (int64_t(1) << 48) / dims[d] ? int64_t(1) << 48 : count * dims[d];
+    }
     return count;
   }
   std::string text(const Node& n) {
     const int64_t count = element_count(n);
     if (count < 0 || count > 256) return {};
+    if (data_type(n) != "C1") return {};
     std::string out(static_cast<size_t>(count), '\0');
-    if (count > 0 && cgio_read_all_data_type(cgio_, n.id, "C1", out.data()) != CG_OK) return {};
+    if (count > 0 && cgio_read_all_data(cgio_, n.id, out.data()) != CG_OK) return {};
     return std::string(out.c_str());
   }
   // The zone's vertex and cell counts from its size array ([index dimension, 3], I4 or I8).
@@ -161,22 +168,44 @@ class TreeScan {
     if (cgio_get_dimensions(cgio_, zone.id, &rank, dims) != CG_OK || rank != 2 || dims[1] != 3 ||
         dims[0] < 1 || dims[0] > 3)
       bad(zone.path, "the zone's size is not an [index dimension, 3] array");
-    std::vector<int64_t> size(static_cast<size_t>(dims[0] * 3));
-    if (cgio_read_all_data_type(cgio_, zone.id, "I8", size.data()) != CG_OK)
-      bad(zone.path, "cannot read the zone's size");
+    const std::vector<int64_t> size =
+        integers(zone, static_cast<size_t>(dims[0] * 3), "cannot read the zone's size");
+    // Counts past 2^40 are no mesh hv can hold; the bound keeps the products from overflowing.
+    constexpr int64_t kLargest = int64_t(1) << 40;
     int64_t vertices = 1, cells = 1;
     for (int64_t d = 0; d < dims[0]; ++d) {
-      vertices *= size[static_cast<size_t>(d)];
-      cells *= size[static_cast<size_t>(dims[0] + d)];
+      const int64_t v = size[static_cast<size_t>(d)], c = size[static_cast<size_t>(dims[0] + d)];
+      if (v < 0 || c < 0 || v > kLargest || c > kLargest)
+        bad(zone.path, fmt::format("the zone's size holds an implausible count ({} or {})", v, c));
+      vertices = std::min(vertices * v, kLargest);
+      cells = std::min(cells * c, kLargest);
     }
     return {vertices, cells};
   }
   int64_t integer(const Node& n) {
     if (element_count(n) != 1) bad(n.path, "is not a single integer");
-    int value = 0;
-    if (cgio_read_all_data_type(cgio_, n.id, "I4", &value) != CG_OK)
-      bad(n.path, "cannot read the value");
-    return value;
+    return integers(n, 1, "cannot read the value").front();
+  }
+  std::string data_type(const Node& n) {
+    char type[CGIO_MAX_DATATYPE_LENGTH + 1] = {};
+    if (cgio_get_data_type(cgio_, n.id, type) != CG_OK) return {};
+    return type;
+  }
+  // `count` integers of an I4 or I8 node (`count` its element count), read in the node's own
+  // type: the library converts types for HDF5 files only (for ADF it refuses).
+  std::vector<int64_t> integers(const Node& n, size_t count, const char* what) {
+    const std::string type = data_type(n);
+    std::vector<int64_t> values(count);
+    if (type == "I8") {
+      if (cgio_read_all_data(cgio_, n.id, values.data()) != CG_OK) bad(n.path, what);
+    } else if (type == "I4") {
+      std::vector<int32_t> narrow(count);
+      if (cgio_read_all_data(cgio_, n.id, narrow.data()) != CG_OK) bad(n.path, what);
+      std::copy(narrow.begin(), narrow.end(), values.begin());
+    } else {
+      bad(n.path, fmt::format("{}: data type '{}', not I4 or I8", what, type));
+    }
+    return values;
   }
   [[noreturn]] void bad(const std::string& node, const std::string& what) const {
     fail(ExitCode::invalid_input, "{}: {}: {}", path_, node.empty() ? "/" : node, what);
