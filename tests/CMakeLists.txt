@@ -17,6 +17,16 @@ if(HV_TETGEN_INCLUDE AND HV_TETGEN_LIB)
   target_compile_definitions(hv_tests PRIVATE TETLIBRARY HV_HAVE_TETGEN=1)
 endif()
 add_dependencies(hv_tests hv-preprocess hv-render hv-inspect hv-synth)
+
+# The fault tests' LD_PRELOAD library (fault/fault_inject.c): chosen calls of the tools fail
+# with the errno of a full disk, a quota, a failing device or a read-only mount.
+add_library(hv_fault_inject SHARED fault/fault_inject.c)
+target_link_libraries(hv_fault_inject PRIVATE ${CMAKE_DL_LIBS})
+set_target_properties(hv_fault_inject PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY
+                                                            ${PROJECT_BINARY_DIR}/bin)
+add_dependencies(hv_tests hv_fault_inject)
+target_compile_definitions(hv_tests PRIVATE
+  HV_FAULT_INJECT_LIB="$<TARGET_FILE:hv_fault_inject>")
 catch_discover_tests(hv_tests
   WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
   PROPERTIES ENVIRONMENT "HV_BIN_DIR=${PROJECT_BINARY_DIR}/bin")

@@ -3,14 +3,21 @@
 // tree. The tools are found in $HV_BIN_DIR (ctest sets it) or else the build's bin/.
 #pragma once
 
+#include <fcntl.h>
+#include <spawn.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <string>
+#include <vector>
 
 #include <catch2/catch.hpp>
+
+extern char** environ;
 
 namespace hv::test {
 
@@ -40,6 +47,52 @@ inline ToolRun run_tool(const std::string& tool, const std::string& args,
   while ((n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0) output.append(buffer, n);
   const int status = pclose(pipe);
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+}
+
+// A tool started in the background (its output into `log`), for tests that kill it or run two
+// at once.
+struct Spawned {
+  pid_t pid = -1;
+  std::string log;
+};
+
+// Starts `tool args` with `env` (VAR=value entries) added to this process's environment.
+inline Spawned spawn_tool(const std::string& tool, const std::vector<std::string>& args,
+                          const std::string& log, const std::vector<std::string>& env = {}) {
+  std::vector<std::string> argv_text{tool_path(tool)};
+  argv_text.insert(argv_text.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& a : argv_text) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  std::vector<std::string> env_text(env);
+  for (char** e = environ; *e != nullptr; ++e) env_text.emplace_back(*e);
+  std::vector<char*> envp;
+  for (std::string& e : env_text) envp.push_back(e.data());
+  envp.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
+  Spawned spawned;
+  spawned.log = log;
+  const int started =
+      posix_spawn(&spawned.pid, argv[0], &actions, nullptr, argv.data(), envp.data());
+  posix_spawn_file_actions_destroy(&actions);
+  REQUIRE(started == 0);
+  return spawned;
+}
+
+// Waits for a spawned tool: its exit status, or 128 + S when signal S ended it (as a shell
+// reports it), and its output.
+inline ToolRun wait_tool(const Spawned& spawned) {
+  int status = 0;
+  REQUIRE(waitpid(spawned.pid, &status, 0) == spawned.pid);
+  std::ifstream in(spawned.log, std::ios::binary);
+  std::string output((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const int code =
+      WIFEXITED(status) ? WEXITSTATUS(status) : (WIFSIGNALED(status) ? 128 + WTERMSIG(status) : -1);
+  return {code, output};
 }
 
 // An empty directory <build>/test_out/<name>, whatever an earlier run left there. Kept after

@@ -107,11 +107,18 @@ int main(int argc, char** argv) {
     options.steps_in_flight = in_flight;
     options.progress = common.progress_mode();
     options.handle_interrupts = true;  // SIGINT/SIGTERM: finish the steps in flight, exit 130/143
-    // Failure injection for the tests: a real SIGKILL after N chunks (nothing is cleaned up).
+    // Failure injection for the tests: a real signal once N chunks are written, SIGKILL
+    // (nothing is cleaned up) unless HV_TEST_SIGNAL names INT or TERM; HV_TEST_SIGNAL_TWICE
+    // sends it twice at once, as an impatient user does.
     if (const char* kill_after = std::getenv("HV_TEST_KILL_AFTER_CHUNKS")) {
       const uint64_t limit = std::strtoull(kill_after, nullptr, 10);
-      options.after_chunk = [limit](uint64_t written) {
-        if (written >= limit) std::raise(SIGKILL);
+      const std::string name = std::getenv("HV_TEST_SIGNAL") ? std::getenv("HV_TEST_SIGNAL") : "";
+      const int signal_number = name == "INT" ? SIGINT : name == "TERM" ? SIGTERM : SIGKILL;
+      const bool twice = std::getenv("HV_TEST_SIGNAL_TWICE") != nullptr;
+      options.after_chunk = [=](uint64_t written) {
+        if (written != limit) return;
+        std::raise(signal_number);
+        if (twice) std::raise(signal_number);
       };
     }
     if (paired)

@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <limits>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/parallel.h"
 #include "image/image_output.h"
@@ -232,6 +234,9 @@ SliceImage render_slice(const StepView& step, const SlicePlane& plane, int field
 }
 
 void write_slice_png(const std::string& path, const SliceImage& image) {
+  // A killed earlier run of this host may have left its temporary beside the file.
+  const std::string dir = std::filesystem::path(path).parent_path().string();
+  remove_stale_temporaries(dir.empty() ? "." : dir);
   write_png_rgba8(path, image.width, image.height, image.rgba, 4);
 }
 
