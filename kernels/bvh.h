@@ -11,7 +11,7 @@
 #include "core/math.h"
 #include "kernels/render_params.h"
 #include "kernels/step_view.h"
-#include "kernels/tet_walk.h"
+#include "kernels/tet_geometry.h"
 
 namespace hv {
 
@@ -124,7 +124,9 @@ HV_HOST_DEVICE inline int32_t locate_tet_exact(const RenderParams& params, const
   while (size > 0) {
     const BvhNode node = params.tet_bvh[stack[--size]];
     if (!node.bounds.contains(p)) continue;
-    if (node.count == 0) {
+    if (node.count <= 0) {  // inner (count -1 - b: all of block b, lib/render/bvh_build.cpp)
+      if (node.count < 0 && block >= 0 && -node.count - 1 != block) continue;
+      if (node.count < 0 && -node.count - 1 == exclude_block) continue;
       if (size + 2 <= kBvhStackSize) {
         stack[size++] = node.first + 1;
         stack[size++] = node.first;

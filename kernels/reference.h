@@ -11,6 +11,7 @@
 #include "core/hostdev.h"
 #include "core/math.h"
 #include "kernels/amr_sample.h"
+#include "kernels/block_select.h"
 #include "kernels/bvh.h"
 #include "kernels/camera.h"
 #include "kernels/integrate.h"
@@ -25,7 +26,9 @@ template <AmrStorage S>
 HV_HOST_DEVICE inline bool sample_exact(const RenderParams& params, const Vec3f& p, float& value,
                                         Vec3f& gradient) {
   const StepView& step = params.step;
-  const int32_t tet = locate_tet_exact(params, p, -1);
+  // Where blocks overlap, the finest tetrahedron at p (kernels/block_select.h).
+  const int32_t tet =
+      blocks_overlap_rule(params) ? locate_owner(params, p, -1) : locate_tet_exact(params, p, -1);
   if (tet >= 0) {
     tet_point_values(step, tet, p, value, gradient);
     return true;

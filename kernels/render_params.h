@@ -66,8 +66,9 @@ struct ShadeParams {
 };
 
 // Bounding-volume hierarchy node (32 bytes). Leaf (count > 0): items[first .. first+count) of
-// the item index array. Inner (count == 0): children at nodes[first] and nodes[first + 1].
-// Root at index 0; an empty hierarchy has no nodes.
+// the item index array. Inner (count <= 0): children at nodes[first] and nodes[first + 1];
+// in the tetrahedron BVH count = -1 - b marks a subtree of block b's tetrahedra only (0: mixed
+// blocks, or a hierarchy without blocks). Root at index 0; an empty hierarchy has no nodes.
 struct BvhNode {
   Box3f bounds;
   int32_t first = 0;

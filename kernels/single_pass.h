@@ -4,8 +4,8 @@
 // the block; then the KD stack is repaired to the exit point and the traversal goes on.
 // Improvements over the paper: where the switch happens the ray is walked backwards to the
 // boundary, so the grid is entered where it begins rather than at the next sample; and where
-// the ray leaves a block inside an overlapping one, the tetrahedron BVH (built when a step has
-// several blocks) locates the exit point there.
+// blocks overlap, the walk follows the finest one (walk_tets, kernels/block_select.h) through
+// the tetrahedron BVH, built when a step has several blocks.
 #pragma once
 
 #include <cmath>
@@ -82,21 +82,6 @@ HV_HOST_DEVICE inline void single_pass_pixel(const RenderParams& params, int px,
         Vec3f g_cell;
         tet_point_values(step, m.cell, p, s_cell, g_cell);
         w = walk_tets(params, ray, m.cell, -1, m.t_cell, s_cell, g_cell, t1, -INFINITY, acc, stats);
-      }
-      // Overlapping blocks: where the ray leaves one block it may be inside another, which the
-      // leaf's one start cell cannot find. With the tetrahedron BVH the exit point is located
-      // in the other blocks and the walk goes on there (from the exit point: counted once).
-      for (int32_t b = 1;
-           b < step.block_count && w.left_mesh && !is_opaque(acc) && !params.tet_bvh.empty(); ++b) {
-        const Vec3f q =
-            ray.origin + ray.dir * (w.t_exit + max_of(progress, 4e-7f * std::fabs(w.t_exit)));
-        const int32_t block = step.tet_block.empty() ? -1 : step.tet_block[w.last_tet];
-        const int32_t other = locate_tet_exact(params, q, -1, block);
-        if (other < 0) break;
-        float s_q;
-        Vec3f g_q;
-        tet_point_values(step, other, ray.origin + ray.dir * w.t_exit, s_q, g_q);
-        w = walk_tets(params, ray, other, -1, w.t_exit, s_q, g_q, t1, -INFINITY, acc, stats);
       }
       if (is_opaque(acc) || !w.left_mesh) break;
       const float resume = max_of(w.t_exit, m.t_cell);

@@ -10,7 +10,6 @@
 #include <map>
 #include <vector>
 
-#include "store/host_step.h"
 #include "core/math.h"
 #include "kdtree/kd_build.h"
 #include "kernels/camera.h"
@@ -18,6 +17,7 @@
 #include "kernels/tet_walk.h"
 #include "mesh/hybrid_step.h"
 #include "render/renderer.h"
+#include "store/host_step.h"
 
 namespace hv::test {
 
@@ -115,7 +115,7 @@ inline void connect(StepArrays& step) {
 }
 
 inline StepArrays make_step(const MeshBuilder& mesh, const Field& field,
-                          const FieldGradient& gradient = {}) {
+                            const FieldGradient& gradient = {}) {
   StepArrays step;
   step.vertices = mesh.vertices;
   step.tets = mesh.tets;
@@ -135,7 +135,8 @@ inline StepArrays make_step(const MeshBuilder& mesh, const Field& field,
 
 // A patch of level `level` whose cells cover `bounds` with n[axis] cells of size h, samples at
 // the cell corners plus one ghost layer, values from the field.
-inline void add_patch(StepArrays& step, const Box3f& bounds, int level, float h, const Field& field) {
+inline void add_patch(StepArrays& step, const Box3f& bounds, int level, float h,
+                      const Field& field) {
   AmrPatchView patch;
   patch.bounds = bounds;
   patch.level = level;
@@ -256,5 +257,25 @@ inline RenderSettings hybrid_settings(Method method) {
   settings.lighting.enabled = true;
   return settings;
 }
+
+// A coarse block ([0,3]^3, cubes of 1) with a fine one inside ([0.9,2.1]^3, cubes of 0.3), and
+// different values in each: 0.2 on the coarse block's vertices, 0.8 on the fine one's (the
+// solutions of two overset grids need not agree). fine_only: the fine block alone.
+inline StepArrays fine_in_coarse_step(bool fine_only) {
+  MeshBuilder mesh;
+  if (!fine_only) mesh.add_grid({0, 0, 0}, {3, 3, 3}, 3, 3, 3, 0);
+  const size_t coarse_vertices = mesh.vertices.size();
+  mesh.add_grid({0.9f, 0.9f, 0.9f}, {2.1f, 2.1f, 2.1f}, 4, 4, 4, fine_only ? 0 : 1);
+  StepArrays step = make_step(mesh, [](const Vec3f&) { return 0.0f; });
+  for (size_t v = 0; v < step.vertices.size(); ++v)
+    step.vertex_values[v] = v < coarse_vertices ? 0.2f : 0.8f;
+  step.value_min = fine_only ? 0.8f : 0.2f;
+  step.value_max = 0.8f;
+  build_kd(step, 6);
+  return step;
+}
+
+inline const Box3f kCoarseBlockBox{{0, 0, 0}, {3, 3, 3}};
+inline const Box3f kFineBlockBox{{0.9f, 0.9f, 0.9f}, {2.1f, 2.1f, 2.1f}};
 
 }  // namespace hv::test

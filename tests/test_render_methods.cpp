@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "inspect/inspect_slice.h"
 #include "render/backend.h"
 #include "render_fixtures.h"
 
@@ -350,4 +351,81 @@ TEST_CASE("skipping the shading of clear AMR segments changes no pixel", "[rende
       CHECK(skipped.stats.steps == shaded.stats.steps);
     }
   }
+}
+
+namespace {
+
+double chord(const Ray& ray, const Box3f& box) {
+  float t0 = 0.0f, t1 = INFINITY;
+  if (!clip_ray_to_box(ray, box, t0, t1) || !(t1 > t0)) return 0.0;
+  return double(t1) - double(t0);
+}
+
+}  // namespace
+
+TEST_CASE("the finest block wins where blocks overlap: a fine block inside a coarse one",
+          "[render][methods][overlap]") {
+  const StepArrays both = fine_in_coarse_step(false), fine = fine_in_coarse_step(true);
+  Renderer renderer, alone;
+  renderer.set_step(both.view());
+  alone.set_step(fine.view());
+  for (const Vec3f eye : {Vec3f{-3.0f, -2.5f, 3.5f}, Vec3f{1.4f, 1.6f, 1.5f}}) {
+    const CameraView cam =
+        make_camera_view(eye, {1.5f, 1.5f, 1.55f}, {0, 0, 1}, eye.x < 0 ? 40.0f : 60.0f, 32, 32);
+    for (Method method : {Method::multi_pass, Method::single_pass, Method::reference}) {
+      INFO("method " << method_name(method) << ", eye " << eye.x);
+      // Extinction 2 s: the optical depth is 2 (0.2 (coarse chord - fine chord) + 0.8 fine
+      // chord) with the fine block's values inside it, 2 (0.2 coarse chord) with the coarse's.
+      RenderSettings settings = ramp_settings(method);
+      const FrameImage image = renderer.render(cam, settings);
+      int wrong = 0, inside = 0;
+      for (int py = 0; py < cam.height; ++py) {
+        for (int px = 0; px < cam.width; ++px) {
+          const Ray ray = camera_ray(cam, px, py);
+          const double lc = chord(ray, kCoarseBlockBox), lf = chord(ray, kFineBlockBox);
+          const double alpha = 1.0 - std::exp(-2.0 * (0.2 * (lc - lf) + 0.8 * lf));
+          const float got = image.rgba[size_t(py) * cam.width + px].w;
+          inside += lf > 0.1;
+          wrong += std::fabs(got - alpha) > (method == Method::reference ? 5e-3 : 2e-4);
+        }
+      }
+      CHECK(inside > 100);
+      if (method == Method::single_pass) {
+        CHECK(wrong <= inside / 10);
+      } else {
+        CHECK(wrong == 0);
+      }
+      CHECK(image.stats.bound_hits == 0);
+      // With the coarse values transparent, the image is the fine block's alone.
+      settings = settings_for(method, 0.2f, 1.0f, 2, [](float s) {
+        return Vec4f{0.8f, 0.5f, 0.2f, 2.5f * (s - 0.2f)};
+      });
+      settings.reference_step = 2e-3f;
+      const FrameImage with_coarse = renderer.render(cam, settings);
+      const FrameImage fine_alone = alone.render(cam, settings);
+      CHECK(psnr(with_coarse, fine_alone) > 60.0);
+    }
+  }
+}
+
+TEST_CASE("a slice shows the finest block's values where blocks overlap",
+          "[render][methods][overlap][inspect]") {
+  const StepArrays both = fine_in_coarse_step(false);
+  const SliceImage slice = render_slice(both.view(), SlicePlane{2, 1.45f}, 120);
+  int fine = 0, coarse = 0;
+  for (int y = 0; y < slice.height; ++y) {
+    for (int x = 0; x < slice.field_width; ++x) {
+      const Vec3f p = slice.pixel_position(x, y, 1.45f, 2);
+      const float v = slice.values[size_t(y) * slice.field_width + x];
+      if (kFineBlockBox.contains(p)) {
+        CHECK(v == Approx(0.8f));
+        ++fine;
+      } else if (kCoarseBlockBox.contains(p)) {
+        CHECK(v == Approx(0.2f));
+        ++coarse;
+      }
+    }
+  }
+  CHECK(fine > 1000);
+  CHECK(coarse > 1000);
 }

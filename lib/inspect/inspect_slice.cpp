@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "core/parallel.h"
 #include "image/image_output.h"
+#include "kernels/block_select.h"
 
 namespace hv {
 
@@ -151,7 +152,11 @@ SliceImage render_slice(const StepView& step, const SlicePlane& plane, int field
       const size_t pixel = size_t(y) * field_width + x;
       int bu, bv;
       bin_of(p[image.u_axis], p[image.v_axis], bu, bv);
-      bool found = false;
+      // Where blocks overlap, the finest tetrahedron wins, as in the renderer
+      // (kernels/block_select.h).
+      int32_t winner = -1, winner_block = 0;
+      float winner_rank = 0.0f;
+      double winner_value = 0.0;
       for (int32_t t : bins[size_t(bv) * kBinsPerSide + bu]) {
         const Tet& tet = step.tets[t];
         double w[4];
@@ -160,14 +165,19 @@ SliceImage render_slice(const StepView& step, const SlicePlane& plane, int field
           continue;
         }
         if (w[0] < -1e-6 || w[1] < -1e-6 || w[2] < -1e-6 || w[3] < -1e-6) continue;
+        const int32_t block = step.tet_block.empty() ? 0 : step.tet_block[t];
+        const float rank = tet_size_rank(step, t);
+        if (winner >= 0 && !tet_beats(rank, block, winner_rank, winner_block)) continue;
         double value = 0;
         for (int k = 0; k < 4; ++k) value += w[k] * step.vertex_values[tet.v[k]];
-        image.values[pixel] = float(value);
-        source[pixel] = 1;
-        found = true;
-        break;
+        winner = t, winner_block = block, winner_rank = rank, winner_value = value;
+        if (step.block_count <= 1) break;  // one block: the first cell found is the cell
       }
-      if (found) continue;
+      if (winner >= 0) {
+        image.values[pixel] = float(winner_value);
+        source[pixel] = 1;
+        continue;
+      }
       for (uint32_t i : patch_order) {
         if (!step.patches[i].bounds.contains(p)) continue;
         image.values[pixel] = sample_patch(step, step.patches[i], p);

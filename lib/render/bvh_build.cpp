@@ -1,6 +1,7 @@
 #include "render/bvh_build.h"
 
 #include <algorithm>
+#include <cstdlib>
 #include <numeric>
 
 #include "core/error.h"
@@ -11,6 +12,7 @@ namespace {
 
 struct Builder {
   const std::vector<Box3f>& boxes;
+  const std::vector<int32_t>* groups;  // item i's group, non-decreasing in i; or null
   std::vector<Vec3f> centers;
   Bvh bvh;
 
@@ -21,6 +23,27 @@ struct Builder {
       centroid_bounds.extend(centers[bvh.items[i]]);
     }
     bvh.nodes[node_index].bounds = bounds;
+    if (groups != nullptr) {
+      // Groups first: a range of several groups (still in item order, so sorted by group) is
+      // cut at the group boundary nearest its middle; a one-group inner node is marked.
+      const int32_t first_group = (*groups)[bvh.items[begin]];
+      if ((*groups)[bvh.items[end - 1]] != first_group) {
+        const int32_t want = begin + (end - begin) / 2;
+        int32_t cut = -1;
+        for (int32_t i = begin + 1; i < end; ++i) {
+          if ((*groups)[bvh.items[i]] == (*groups)[bvh.items[i - 1]]) continue;
+          if (cut < 0 || std::abs(i - want) < std::abs(cut - want)) cut = i;
+        }
+        const int32_t left = static_cast<int32_t>(bvh.nodes.size());
+        bvh.nodes.emplace_back();
+        bvh.nodes.emplace_back();
+        bvh.nodes[node_index].first = left;
+        bvh.nodes[node_index].count = 0;
+        build(left, begin, cut);
+        build(left + 1, cut, end);
+        return;
+      }
+    }
     const Vec3f extent = centroid_bounds.size();
     if (end - begin <= kBvhLeafSize || (extent.x <= 0 && extent.y <= 0 && extent.z <= 0)) {
       bvh.nodes[node_index].first = begin;
@@ -36,7 +59,7 @@ struct Builder {
     bvh.nodes.emplace_back();
     bvh.nodes.emplace_back();
     bvh.nodes[node_index].first = left;
-    bvh.nodes[node_index].count = 0;
+    bvh.nodes[node_index].count = groups != nullptr ? -1 - (*groups)[bvh.items[begin]] : 0;
     build(left, begin, mid);
     build(left + 1, mid, end);
   }
@@ -52,9 +75,10 @@ Box3f padded(Box3f box, float relative) {
 
 }  // namespace
 
-Bvh build_bvh(const std::vector<Box3f>& boxes) {
+Bvh build_bvh(const std::vector<Box3f>& boxes, const std::vector<int32_t>* groups) {
   HV_CHECK(boxes.size() < (uint64_t(1) << 31));
-  Builder builder{boxes, {}, {}};
+  HV_CHECK(groups == nullptr || groups->size() == boxes.size());
+  Builder builder{boxes, groups, {}, {}};
   if (boxes.empty()) return {};
   builder.centers.reserve(boxes.size());
   for (const Box3f& b : boxes) builder.centers.push_back(b.center());
@@ -83,7 +107,11 @@ Bvh build_tet_bvh(const StepView& step) {
     for (int k = 0; k < 4; ++k) box.extend(step.vertices[step.tets[i].v[k]]);
     boxes[i] = padded(box, 1e-4f);
   }
-  return build_bvh(boxes);
+  if (step.block_count <= 1 || step.tet_block.size() != step.tets.size()) return build_bvh(boxes);
+  // Blocks' tetrahedra follow each other (store_types.cpp), so tet_block is non-decreasing.
+  std::vector<int32_t> blocks(step.tet_block.begin(), step.tet_block.end());
+  HV_CHECK(std::is_sorted(blocks.begin(), blocks.end()));
+  return build_bvh(boxes, &blocks);
 }
 
 }  // namespace hv

@@ -19,11 +19,15 @@ struct Bvh {
 };
 
 // Median split on the longest axis of the centroids; leaves hold at most kBvhLeafSize items.
-// The tree depth stays below kernels/bvh.h's stack size for any item count below 2^40.
+// The tree depth stays below kernels/bvh.h's stack size for any item count below 2^40 (plus
+// one level per group boundary). With groups (item i's group, non-decreasing in i), the top
+// levels split between groups, so that every leaf and every inner node below them holds one
+// group, and those inner nodes say which (count = -1 - group; render_params.h).
 constexpr int kBvhLeafSize = 4;
-Bvh build_bvh(const std::vector<Box3f>& boxes);
+Bvh build_bvh(const std::vector<Box3f>& boxes, const std::vector<int32_t>* groups = nullptr);
 
 // Item i is boundary triangle i / tetrahedron i; boxes are padded by the kernels' tolerances.
+// The tetrahedron BVH is grouped by block (kernels/block_select.h skips a block's subtree).
 Bvh build_boundary_bvh(const StepView& step);
 Bvh build_tet_bvh(const StepView& step);
 

@@ -171,8 +171,7 @@ PreparedFrame Renderer::prepare(const CameraView& camera, const RenderSettings& 
 
   std::vector<int32_t>& camera_tets = frame.camera_tets;
   const bool needs_tet_bvh =
-      settings.method == Method::reference ||
-      (settings.method == Method::single_pass && step.block_count > 1) ||
+      settings.method == Method::reference || step.block_count > 1 ||
       (settings.method == Method::multi_pass && s.near_body_box.contains(camera.origin));
   if (needs_tet_bvh && step.has_near_body() && !s.tet_bvh_built) {
     s.tet_bvh = build_tet_bvh(step);

@@ -5,6 +5,7 @@
 
 #include <catch2/catch.hpp>
 
+#include "../render_fixtures.h"
 #include "core/error.h"
 #include "cuda_or_skip.h"
 #include "cuda_render_fixture.h"
@@ -121,5 +122,37 @@ TEST_CASE("the CUDA backend without a device is a clear error", "[cuda]") {
   } catch (const Error& e) {
     CHECK(std::string(e.what()).find("no usable CUDA device") != std::string::npos);
     CHECK(e.code() == ExitCode::runtime);
+  }
+}
+
+TEST_CASE("on the GPU too, the finest block wins where blocks overlap", "[cuda][overlap]") {
+  if (!have_cuda_device()) return;
+  // A fine block inside a coarse one, the coarse block's values transparent: every method's
+  // image on the GPU is the fine block's alone, and the CPU's.
+  const StepArrays both = test::fine_in_coarse_step(false), fine = test::fine_in_coarse_step(true);
+  const CameraView camera =
+      make_camera_view({-3.0f, -2.5f, 3.5f}, {1.5f, 1.5f, 1.55f}, {0, 0, 1}, 40.0f, 48, 48);
+  for (Method method : {Method::multi_pass, Method::single_pass, Method::reference}) {
+    RenderSettings settings = test::settings_for(method, 0.2f, 1.0f, 2, [](float s) {
+      return Vec4f{0.8f, 0.5f, 0.2f, 2.5f * (s - 0.2f)};
+    });
+    settings.reference_step = 2e-3f;
+    Renderer cpu;
+    cpu.set_step(both.view());
+    const FrameImage on_cpu = cpu.render(camera, settings);
+    REQUIRE(coverage(on_cpu) > 0.05);
+    for (const char* launch : {"per-pass", "one-kernel"}) {
+      if (method != Method::multi_pass && std::string(launch) == "one-kernel") continue;
+      INFO(method_name(method) << " / " << launch);
+      Renderer gpu(parse_device_options("cuda", "linear", launch)),
+          gpu_alone(parse_device_options("cuda", "linear", launch));
+      gpu.set_step(both.view());
+      gpu_alone.set_step(fine.view());
+      const FrameImage image = gpu.render(camera, settings);
+      const FrameImage alone = gpu_alone.render(camera, settings);
+      CHECK(mse(image, on_cpu) < 1e-6);
+      CHECK(mse(image, alone) < 1e-6);
+      CHECK(image.stats.bound_hits == 0);
+    }
   }
 }
