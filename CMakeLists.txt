@@ -7,6 +7,14 @@ set(HV_CUDA "AUTO" CACHE STRING "Build the CUDA backend: AUTO (when nvcc is foun
 set(HV_CUDA_ARCHITECTURES "90" CACHE STRING "CUDA architectures to build for (e.g. 90;80)")
 option(HV_BUILD_TESTS "Build the Catch2 tests" ON)
 option(HV_TSAN "Build with ThreadSanitizer" OFF)
+option(HV_FUZZ "Build the libFuzzer harnesses of tests/fuzz alone (clang; a build directory of \
+its own; scripts/fuzz)" OFF)
+if(HV_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "HV_FUZZ needs clang: CC=clang-14 CXX=clang++-14 cmake -DHV_FUZZ=ON ...")
+  endif()
+  set(HV_CUDA OFF)
+endif()
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -87,6 +95,13 @@ function(hv_library name dir)
 endfunction()
 
 configure_file(cmake/version.h.in ${PROJECT_BINARY_DIR}/generated/hv_version.h @ONLY)
+
+if(HV_FUZZ)
+  # The harnesses compile the few lib/ sources they need themselves, sanitized.
+  add_subdirectory(kernels)
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
 
 add_subdirectory(kernels)
 add_subdirectory(lib)
