@@ -47,8 +47,10 @@ if(HV_HAVE_CUDA)
   catch_discover_tests(hv_cuda_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR} TEST_PREFIX "cuda: ")
 endif()
 
-# The import tests write their fixtures with VTK's own writers and the CGNS library.
-target_link_libraries(hv_tests PRIVATE ${VTK_LIBRARIES} ${HV_CGNS_LIB})
+# The import tests write their fixtures with VTK's own writers and the CGNS library; the
+# warped-cell tests measure volumes with VTK's vtkCellQuality (FiltersVerdict, tests only).
+find_package(VTK 9.1 REQUIRED COMPONENTS FiltersVerdict)
+target_link_libraries(hv_tests PRIVATE ${VTK_LIBRARIES} VTK::FiltersVerdict ${HV_CGNS_LIB})
 
 # ThreadSanitizer run of the step cache (scripts/test builds it into build-tsan): the cache's
 # core sources and its tests alone, so that the sanitized build stays small and fast.
@@ -60,4 +62,11 @@ if(HV_TSAN)
   add_executable(hv_stream_tests test_stream_cache.cpp test_stream_priority.cpp ${_stream_core}
                                  $<TARGET_OBJECTS:hv_catch_main>)
   target_link_libraries(hv_stream_tests PRIVATE hv_core hv_kernels Catch2::Catch2 hv_warnings)
+endif()
+
+# The include graph follows the layers of docs/layout.md (no folder includes one above it).
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME layers COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/layers/check_layers.py
+                                ${PROJECT_SOURCE_DIR})
 endif()

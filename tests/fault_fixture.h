@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include <unistd.h>
+
 #include <catch2/catch.hpp>
 
 #include "core/atomic_file.h"
@@ -20,19 +22,28 @@
 
 namespace hv::test {
 
-// DIR/series.pvd of hv-synth's tiny turbine with `steps` steps, made on first use in this run.
+// DIR/series.pvd of hv-synth's tiny turbine with `steps` steps, made on first use in this
+// process (ctest runs test cases as parallel processes: each makes its own).
 inline std::string tiny_series(int steps) {
-  const std::filesystem::path dir = std::filesystem::path(HV_TEST_BINARY_DIR) / "test_out" /
-                                    ("fault_series_" + std::to_string(steps));
-  static std::map<int, bool> made;
-  if (!made[steps]) {
+  const std::filesystem::path dir =
+      std::filesystem::path(HV_TEST_BINARY_DIR) / "test_out" /
+      ("fault_series_" + std::to_string(steps) + "_" + std::to_string(::getpid()));
+  struct Made {  // removed again when the process ends
+    std::map<int, std::filesystem::path> dirs;
+    ~Made() {
+      std::error_code ec;
+      for (const auto& [n, d] : dirs) std::filesystem::remove_all(d, ec);
+    }
+  };
+  static Made made;
+  if (!made.dirs.count(steps)) {
     std::filesystem::remove_all(dir);
     const ToolRun synth =
         run_tool("hv-synth", "--case turbine --size tiny --steps " + std::to_string(steps) +
                                  " -q -o " + dir.string());
     INFO(synth.output);
     REQUIRE(synth.code == 0);
-    made[steps] = true;
+    made.dirs[steps] = dir;
   }
   return (dir / "series.pvd").string();
 }

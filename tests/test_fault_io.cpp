@@ -62,7 +62,7 @@ TEST_CASE("a full disk while preprocessing names the file and leaves a resumable
   CHECK(files_of(part) == files_of(dir / "whole.hvs"));
 }
 
-TEST_CASE("--resume on a full disk or over quota leaves the previous store as it was",
+TEST_CASE("resume (--resume) on a full disk or over quota leaves the previous store as it was",
           "[fault][io]") {
   const std::string series = test::tiny_series(3);
   const fs::path dir = test::fresh_dir("fault_full_resume");

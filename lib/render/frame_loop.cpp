@@ -173,7 +173,7 @@ ExitCode FrameLoopResult::exit_code() const {
 }
 
 FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& options,
-                               StepSource& source, FrameRenderer& renderer) {
+                               FrameStepSource& source, FrameRenderer& renderer) {
   check_frame_pattern(options.output_pattern);
   // What killed runs left behind (their pids gone from this host) is removed; a live writer's
   // temporaries stay, another host's too (core/atomic_file.h).
@@ -365,7 +365,7 @@ void write_frame_stats(const std::string& path, const Scene& scene, const FrameL
       {"store", store},
       {"scene", scene.source},
       {"field", options.field},
-      {"method", method_option_name(scene.method)},
+      {"method", method_name(scene.method)},
       {"width", scene.width},
       {"height", scene.height},
       {"output", options.output_pattern},

@@ -115,6 +115,8 @@ ChunkBuilder encode_step_chunk(const StepProduct& step, const StepProduct& base,
   summary.put<uint64_t>(step.kd_stage1.nodes.size());
   summary.put<uint64_t>(step.kd_stage2.nodes.size());
   summary.put<uint64_t>(step.variables.empty() ? 0 : step.variables[0].patches.size());
+  // Appended after the first layout, so that summaries without it still read (as zeros).
+  for (const StepBlock& block : step.blocks) summary.put(block.warped);
   builder.add(SectionKind::summary, kNoVariable, std::move(summary.bytes()), codec);
 
   ByteWriter positions;
@@ -259,6 +261,8 @@ StepSummary decode_summary(const ChunkFile& chunk, size_t variable_count, Sectio
   s.kd_stage1_nodes = r.get<uint64_t>();
   s.kd_stage2_nodes = r.get<uint64_t>();
   s.amr_patches = r.get<uint64_t>();
+  if (!r.at_end())
+    for (StepSummaryBlock& b : s.blocks) b.warped = r.get<WarpedCellStats>();
   r.expect_end();
   return s;
 }
@@ -363,12 +367,12 @@ StepVariable decode_variable(const ChunkFile& chunk, uint32_t variable, uint64_t
     const bool dims_ok = p.dims[0] > 0 && p.dims[1] > 0 && p.dims[2] > 0 && p.level >= 0;
     const uint64_t samples =
         dims_ok ? uint64_t(p.dims[0]) * uint64_t(p.dims[1]) * uint64_t(p.dims[2]) : 0;
-    if (!dims_ok || p.offset > var.amr_values.size() ||
-        samples > var.amr_values.size() - p.offset || !is_finite(p.origin) ||
+    if (!dims_ok || p.sample_offset > var.amr_values.size() ||
+        samples > var.amr_values.size() - p.sample_offset || !is_finite(p.origin) ||
         !is_finite(p.spacing)) {
       fail(ExitCode::corrupt_store,
            "{}: patch {} (dims {}x{}x{}, level {}, offset {}) does not fit the {} samples", where,
-           i, p.dims[0], p.dims[1], p.dims[2], p.level, p.offset, var.amr_values.size());
+           i, p.dims[0], p.dims[1], p.dims[2], p.level, p.sample_offset, var.amr_values.size());
     }
   }
   return var;
