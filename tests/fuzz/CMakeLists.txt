@@ -7,13 +7,14 @@
 # "[.fuzz_seeds]" from the test fixtures) and the inputs of every crash found and fixed.
 set(_fuzz_sources
   core/atomic_file core/error core/parallel core/parse core/process_identity
-  mesh/cell_geometry mesh/cell_types mesh/cell_to_point mesh/hybrid_step
+  mesh/cell_geometry mesh/cell_orientation mesh/cell_adjacency mesh/cell_types mesh/cell_to_point mesh/hybrid_step
   store/chunk_io store/host_step store/manifest store/pinned_buffer store/store_delta
   store/store_sections store/store_types store/store_validate
   import/vtk_xml_scan import/vtk_series import/vtk_read import/field_tools
   import/cgns_elements import/cgns_file_check import/cgns_layout import/cgns_library
   import/cgns_mesh import/cgns_read import/amrex_plotfile
-  render/scene render/colormap render/camera_path render/transfer_function
+  render/scene render/colormap render/camera_path render/transfer_function render/render_options
+  kdtree/kd_stage2
   image/srgb)
 list(TRANSFORM _fuzz_sources PREPEND ${PROJECT_SOURCE_DIR}/lib/)
 list(TRANSFORM _fuzz_sources APPEND .cpp)
