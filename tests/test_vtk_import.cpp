@@ -578,6 +578,17 @@ TEST_CASE("bad AMR files are refused naming the file", "[vtk_import]") {
     write_text(dir + "amr.vthb", text);
     require_invalid([&] { read_step(series, 0, {}); }, {"amr_1.vti", "amr_box", "6x4x4 cells"});
   }
+  SECTION("a level that is not an integer (fuzzing found std::stoi's exception escaping)") {
+    for (const std::string level : {"x", "99999999999999999999", "1.5"}) {
+      std::string text = read_text(dir + "amr.vthb");
+      const size_t at = text.find("level=\"1\"");
+      REQUIRE(at != std::string::npos);
+      text.replace(at, 9, "level=\"" + level + "\"");
+      write_text(dir + "amr.vthb", text);
+      require_invalid([&] { read_step(series, 0, {}); }, {"amr.vthb", "level='" + level + "'"});
+      write_vthb(dir + "amr.vthb");
+    }
+  }
   SECTION("a non-finite value in a patch") {
     const double origin[3] = {-1, 1, 1};
     auto grid = make_patch(origin, 0.5, 4);

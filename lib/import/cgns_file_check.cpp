@@ -187,9 +187,12 @@ class TreeScan {
     return integers(n, 1, "cannot read the value").front();
   }
   std::string data_type(const Node& n) {
-    char type[CGIO_MAX_DATATYPE_LENGTH + 1] = {};
+    // CGIO_MAX_DATATYPE_LENGTH is 2, but an ADF file's data-type field is 32 characters and
+    // the library copies what the file holds there, unterminated when full (a fuzzed ADF file
+    // overran a buffer of 3); the buffer takes the whole field and the text is cut at 32.
+    char type[64] = {};
     if (cgio_get_data_type(cgio_, n.id, type) != CG_OK) return {};
-    return type;
+    return std::string(type, strnlen(type, 32));
   }
   // `count` integers of an I4 or I8 node (`count` its element count), read in the node's own
   // type: the library converts types for HDF5 files only (for ADF it refuses).

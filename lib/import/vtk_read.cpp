@@ -154,6 +154,27 @@ const T* typed_pointer(vtkDataArray* array) {
 
 }  // namespace
 
+namespace {
+
+// An integer attribute of `tag` in [lo, hi], the whole text; else Error(invalid_input) naming
+// the file, the line and the attribute.
+int int_attribute(const XmlTag& tag, const std::string& key, const std::string& text, int lo,
+                  int hi, const std::string& path) {
+  size_t used = 0;
+  long long v = 0;
+  try {
+    v = std::stoll(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size() || v < lo || v > hi)
+    fail(ExitCode::invalid_input, "{}:{}: <{}> {}='{}' is not an integer in [{}, {}]", path,
+         tag.line, tag.name, key, text, lo, hi);
+  return static_cast<int>(v);
+}
+
+}  // namespace
+
 std::vector<ArraySignature> declared_arrays(const VtkXmlFile& file) {
   std::set<ArraySignature> found;
   std::string section;
@@ -171,7 +192,7 @@ std::vector<ArraySignature> declared_arrays(const VtkXmlFile& file) {
     signature.name = *name;
     signature.association = section == "PointData" ? Association::point : Association::cell;
     if (const std::string* nc = tag.find("NumberOfComponents"))
-      signature.components = std::stoi(*nc);
+      signature.components = int_attribute(tag, "NumberOfComponents", *nc, 1, 1024, file.path);
     found.insert(signature);
   }
   return {found.begin(), found.end()};
@@ -383,7 +404,7 @@ VthbLayout vthb_layout(const std::string& path) {
              tag.line, *grid);
       have_root = true;
     } else if (tag.name == "Block") {
-      const int parsed = std::stoi(tag.require("level", path));
+      const int parsed = int_attribute(tag, "level", tag.require("level", path), 0, 1 << 20, path);
       if (parsed != level + 1)
         fail(ExitCode::invalid_input, "{}:{}: Block level {} follows level {}", path, tag.line,
              parsed, level);
