@@ -90,8 +90,12 @@ void expect_clean(const char* what, void (*body)(void*), void* context) {
   try {
     body(context);
   } catch (const Error& e) {
+    // HV_CHECK's errors are runtime errors that start "internal check failed: " (a wrapper may
+    // put the file in front). The code matters: the fuzzer learns the phrase and puts it into
+    // inputs that refusals then quote (exit 2, 3, 4), which are clean.
     const std::string message = e.what();
-    if (message.find("internal check failed") != std::string::npos) {
+    if (e.code() == ExitCode::runtime &&
+        message.find("internal check failed: ") != std::string::npos) {
       std::fprintf(stderr, "%s: an invariant check failed on this input: %s\n", what,
                    message.c_str());
       std::abort();
