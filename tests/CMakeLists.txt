@@ -6,6 +6,8 @@ add_library(hv_catch_main OBJECT catch_main.cpp)
 target_link_libraries(hv_catch_main PUBLIC Catch2::Catch2)
 add_executable(hv_tests ${_test_srcs} $<TARGET_OBJECTS:hv_catch_main>)
 target_link_libraries(hv_tests PRIVATE hv_render hv_synth hv_inspect Catch2::Catch2 hv_warnings)
+# What several tests share (mesh builders, tool runs, stores, fakes) is in fixtures/.
+target_include_directories(hv_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/fixtures)
 target_compile_definitions(hv_tests PRIVATE
   HV_TEST_BINARY_DIR="${PROJECT_BINARY_DIR}" HV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # TetGen is AGPL: linked into the tests only, never into the shipped tools.
@@ -62,6 +64,7 @@ if(HV_TSAN)
   add_executable(hv_stream_tests test_stream_cache.cpp test_stream_priority.cpp ${_stream_core}
                                  $<TARGET_OBJECTS:hv_catch_main>)
   target_link_libraries(hv_stream_tests PRIVATE hv_core hv_kernels Catch2::Catch2 hv_warnings)
+  target_include_directories(hv_stream_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/fixtures)
 endif()
 
 # The include graph follows the layers of docs/layout.md (no folder includes one above it).

@@ -7,6 +7,7 @@
 #include <catch2/catch.hpp>
 
 #include "core/error.h"
+#include "hex_grid.h"
 #include "mesh/cell_geometry.h"
 #include "mesh/connectivity.h"
 #include "mesh/tetrahedralize.h"
@@ -18,24 +19,10 @@ namespace {
 // A structured n^3 block of hexahedra with shuffled point ids, tetrahedralized.
 TetBlock shuffled_cube_tets(int n, uint32_t seed) {
   std::mt19937 rng(seed);
-  const int m = n + 1;
-  std::vector<int32_t> id(static_cast<size_t>(m * m * m));
-  for (size_t i = 0; i < id.size(); ++i) id[i] = static_cast<int32_t>(i);
-  std::shuffle(id.begin(), id.end(), rng);
-  NearBodyBlock block;
-  block.name = "cube";
-  block.points.resize(id.size());
-  auto at = [&](int i, int j, int k) { return id[static_cast<size_t>(i + m * (j + m * k))]; };
-  for (int k = 0; k <= n; ++k)
-    for (int j = 0; j <= n; ++j)
-      for (int i = 0; i <= n; ++i) block.points[static_cast<size_t>(at(i, j, k))] = Vec3d(i, j, k);
-  for (int k = 0; k < n; ++k)
-    for (int j = 0; j < n; ++j)
-      for (int i = 0; i < n; ++i)
-        block.add_cell(CellType::hexahedron, {at(i, j, k), at(i + 1, j, k), at(i + 1, j + 1, k),
-                                              at(i, j + 1, k), at(i, j, k + 1), at(i + 1, j, k + 1),
-                                              at(i + 1, j + 1, k + 1), at(i, j + 1, k + 1)});
-  return tetrahedralize(block);
+  const size_t points = static_cast<size_t>((n + 1) * (n + 1) * (n + 1));
+  return tetrahedralize(test::hex_grid(
+      "cube", n, n, n, [](int i, int j, int k) { return Vec3d(i, j, k); },
+      test::shuffled_ids(points, rng)));
 }
 
 // Face i of a positive tetrahedron, opposite vertex i (lib/mesh/connectivity.cpp's table).

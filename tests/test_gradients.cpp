@@ -6,6 +6,7 @@
 
 #include <catch2/catch.hpp>
 
+#include "hex_grid.h"
 #include "mesh/gradients.h"
 #include "mesh/tetrahedralize.h"
 
@@ -17,30 +18,16 @@ namespace {
 TetBlock unit_cube_tets(int n, double jitter_fraction, uint32_t seed) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> jitter(-jitter_fraction / n, jitter_fraction / n);
-  const int m = n + 1;
-  std::vector<int32_t> id(static_cast<size_t>(m * m * m));
-  for (size_t i = 0; i < id.size(); ++i) id[i] = static_cast<int32_t>(i);
-  std::shuffle(id.begin(), id.end(), rng);
-  NearBodyBlock block;
-  block.name = "cube";
-  block.points.resize(id.size());
-  auto at = [&](int i, int j, int k) { return id[static_cast<size_t>(i + m * (j + m * k))]; };
-  for (int k = 0; k <= n; ++k)
-    for (int j = 0; j <= n; ++j)
-      for (int i = 0; i <= n; ++i) {
-        Vec3d p = Vec3d(i, j, k) / static_cast<double>(n);
-        const int idx[3] = {i, j, k};
-        for (int a = 0; a < 3; ++a)
-          if (idx[a] > 0 && idx[a] < n) p[a] += jitter(rng);
-        block.points[static_cast<size_t>(at(i, j, k))] = p;
-      }
-  for (int k = 0; k < n; ++k)
-    for (int j = 0; j < n; ++j)
-      for (int i = 0; i < n; ++i)
-        block.add_cell(CellType::hexahedron, {at(i, j, k), at(i + 1, j, k), at(i + 1, j + 1, k),
-                                              at(i, j + 1, k), at(i, j, k + 1), at(i + 1, j, k + 1),
-                                              at(i + 1, j + 1, k + 1), at(i, j + 1, k + 1)});
-  return tetrahedralize(block);
+  const size_t points = static_cast<size_t>((n + 1) * (n + 1) * (n + 1));
+  const std::vector<int32_t> ids = test::shuffled_ids(points, rng);
+  const auto position = [&](int i, int j, int k) {
+    Vec3d p = Vec3d(i, j, k) / static_cast<double>(n);
+    const int idx[3] = {i, j, k};
+    for (int a = 0; a < 3; ++a)
+      if (idx[a] > 0 && idx[a] < n) p[a] += jitter(rng);
+    return p;
+  };
+  return tetrahedralize(test::hex_grid("cube", n, n, n, position, ids));
 }
 
 }  // namespace

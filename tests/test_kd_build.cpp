@@ -7,6 +7,7 @@
 #include <catch2/catch.hpp>
 
 #include "core/error.h"
+#include "hex_grid.h"
 #include "kdtree/kd_build.h"
 #include "mesh/tetrahedralize.h"
 
@@ -228,20 +229,8 @@ namespace {
 
 // A small tetrahedral block: n^3 unit-ish hexahedra placed at `corner`, tetrahedralized.
 TetBlock cube_block(int n, const Vec3d& corner, double h) {
-  NearBodyBlock block;
-  block.name = "body";
-  const int m = n + 1;
-  for (int k = 0; k <= n; ++k)
-    for (int j = 0; j <= n; ++j)
-      for (int i = 0; i <= n; ++i) block.points.push_back(corner + Vec3d(i, j, k) * h);
-  auto at = [&](int i, int j, int k) { return static_cast<int32_t>(i + m * (j + m * k)); };
-  for (int k = 0; k < n; ++k)
-    for (int j = 0; j < n; ++j)
-      for (int i = 0; i < n; ++i)
-        block.add_cell(CellType::hexahedron, {at(i, j, k), at(i + 1, j, k), at(i + 1, j + 1, k),
-                                              at(i, j + 1, k), at(i, j, k + 1), at(i + 1, j, k + 1),
-                                              at(i + 1, j + 1, k + 1), at(i, j + 1, k + 1)});
-  return tetrahedralize(block);
+  return tetrahedralize(test::hex_grid(
+      "body", n, n, n, [&](int i, int j, int k) { return corner + Vec3d(i, j, k) * h; }));
 }
 
 }  // namespace

@@ -24,6 +24,7 @@
 #include <catch2/catch.hpp>
 
 #include "core/error.h"
+#include "hex_grid.h"
 #include "mesh/cell_geometry.h"
 #include "mesh/cell_orientation.h"
 #include "mesh/cell_split.h"
@@ -257,29 +258,19 @@ NearBodyBlock bumpy_layers(int n, int layers, double thickness, double bump, uin
                            double cap = 0.0) {
   std::mt19937 rng(seed);
   const int per_axis = n + 1;
-  const int count = per_axis * per_axis * (layers + 1);
-  std::vector<int32_t> renumber(static_cast<size_t>(count));
-  std::iota(renumber.begin(), renumber.end(), 0);
-  std::shuffle(renumber.begin(), renumber.end(), rng);
+  const std::vector<int32_t> renumber =
+      test::shuffled_ids(static_cast<size_t>(per_axis * per_axis * (layers + 1)), rng);
   auto id = [&](int i, int j, int k) {
     return renumber[static_cast<size_t>(i + per_axis * (j + per_axis * k))];
   };
-  NearBodyBlock block;
-  block.name = "bumpy";
-  block.points.resize(static_cast<size_t>(count));
-  for (int k = 0; k <= layers; ++k)
-    for (int j = 0; j <= n; ++j)
-      for (int i = 0; i <= n; ++i) {
+  NearBodyBlock block = test::hex_grid(
+      "bumpy", n, n, layers,
+      [&](int i, int j, int k) {
         const bool patch = std::abs(2 * i - n) <= 3 && std::abs(2 * j - n) <= 3;
         const double raise = patch ? ((i + j) % 2 == 0 ? bump : -bump) : 0.0;
-        block.points[static_cast<size_t>(id(i, j, k))] = Vec3d(i, j, k * thickness + raise);
-      }
-  for (int k = 0; k < layers; ++k)
-    for (int j = 0; j < n; ++j)
-      for (int i = 0; i < n; ++i)
-        block.add_cell(CellType::hexahedron, {id(i, j, k), id(i + 1, j, k), id(i + 1, j + 1, k),
-                                              id(i, j + 1, k), id(i, j, k + 1), id(i + 1, j, k + 1),
-                                              id(i + 1, j + 1, k + 1), id(i, j + 1, k + 1)});
+        return Vec3d(i, j, k * thickness + raise);
+      },
+      renumber);
   if (cap > 0.0)
     for (int j = 0; j < n; ++j)
       for (int i = 0; i < n; ++i) {

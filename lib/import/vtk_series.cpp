@@ -10,6 +10,7 @@
 #include <spdlog/spdlog.h>
 
 #include "core/error.h"
+#include "import/field_tools.h"
 #include "import/vtk_read.h"
 #include "import/vtk_xml_scan.h"
 
@@ -94,43 +95,6 @@ std::string describe_arrays(const std::set<ArraySignature>& arrays) {
     text += fmt::format("{}{} ({} {})", text.empty() ? "" : ", ", a.name,
                         association_name(a.association), a.components);
   return text.empty() ? "none" : text;
-}
-
-void add_magnitudes(std::vector<DataArray>& arrays, const std::vector<std::string>& names,
-                    const std::string& where) {
-  for (const std::string& name : names) {
-    const size_t count = arrays.size();
-    for (size_t i = 0; i < count; ++i) {
-      const DataArray& source = arrays[i];
-      if (source.name != name) continue;
-      if (source.components < 2)
-        fail(ExitCode::invalid_input, "{}: '{}' has {} component, no magnitude to take", where,
-             name, source.components);
-      DataArray magnitude;
-      magnitude.name = name + "_magnitude";
-      magnitude.association = source.association;
-      magnitude.components = 1;
-      const uint64_t tuples = source.tuple_count();
-      const int c = source.components;
-      magnitude.values.resize(tuples);
-      for (uint64_t t = 0; t < tuples; ++t) {
-        double sum = 0;
-        for (int k = 0; k < c; ++k) {
-          const double v = source.values[t * c + static_cast<uint64_t>(k)];
-          sum += v * v;
-        }
-        magnitude.values[t] = static_cast<float>(std::sqrt(sum));
-      }
-      arrays.push_back(std::move(magnitude));
-    }
-  }
-}
-
-void keep_fields(std::vector<DataArray>& arrays, const std::vector<std::string>& fields) {
-  if (fields.empty()) return;
-  std::erase_if(arrays, [&](const DataArray& a) {
-    return std::find(fields.begin(), fields.end(), a.name) == fields.end();
-  });
 }
 
 }  // namespace

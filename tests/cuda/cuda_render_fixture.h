@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "../fixtures/hex_grid.h"
 #include "amr/patch_samples.h"
 #include "kdtree/kd_build.h"
 #include "mesh/connectivity.h"
@@ -25,19 +26,9 @@ inline float fixture_field(double x, double y, double z) {
 }
 
 inline NearBodyBlock hex_block(const std::string& name, Vec3d lo, Vec3d hi, int n) {
-  NearBodyBlock block;
-  block.name = name;
-  for (int k = 0; k <= n; ++k)
-    for (int j = 0; j <= n; ++j)
-      for (int i = 0; i <= n; ++i)
-        block.points.push_back(lo + (hi - lo) * Vec3d(double(i) / n, double(j) / n, double(k) / n));
-  auto id = [n](int i, int j, int k) { return int32_t((k * (n + 1) + j) * (n + 1) + i); };
-  for (int k = 0; k < n; ++k)
-    for (int j = 0; j < n; ++j)
-      for (int i = 0; i < n; ++i)
-        block.add_cell(CellType::hexahedron, {id(i, j, k), id(i + 1, j, k), id(i + 1, j + 1, k),
-                                              id(i, j + 1, k), id(i, j, k + 1), id(i + 1, j, k + 1),
-                                              id(i + 1, j + 1, k + 1), id(i, j + 1, k + 1)});
+  NearBodyBlock block = test::hex_grid(name, n, n, n, [&](int i, int j, int k) {
+    return lo + (hi - lo) * Vec3d(double(i) / n, double(j) / n, double(k) / n);
+  });
   DataArray values{"f", Association::point, 1, {}};
   for (const Vec3d& p : block.points) values.values.push_back(fixture_field(p.x, p.y, p.z));
   block.arrays.push_back(values);
