@@ -88,7 +88,7 @@ static_assert(sizeof(AmrPatchView) == 72);
 //   vertex_gradients  its gradient at each vertex; empty when shading is off
 //   boundary          boundary triangles of every block (multi-pass peels them)
 //   patches           off-body grid: the AMR patches
-//   amr_values        their samples (AmrPatchView::offset indexes them)
+//   amr_values        their samples (AmrPatchView::sample_offset indexes them)
 //   kd_nodes          the hybrid KD-tree (stage 1, and stage 2 when the scene needs it)
 #define HV_STEP_ARRAYS(X)       \
   X(vertices, Vec3f)            \
