@@ -1,5 +1,5 @@
 // GPU rendering benchmark (issue 7, the paper's Table 3 columns that this driver can fill):
-// a hybrid step built in code at a chosen scale (tests/cuda/cuda_render_fixture.h: two
+// a hybrid step built in code at a chosen scale (tests/fixtures/cuda_render_fixture.h: two
 // overlapping hexahedral blocks, a tiled two-level AMR), rendered with every method, AMR
 // storage and multi-pass launch at 1024x1024. Per configuration: step upload (and atlas
 // packing) time, device bytes, the median kernel time over --frames frames, and the MSE against
@@ -15,7 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "../tests/cuda/cuda_render_fixture.h"
+#include "tests/fixtures/cuda_render_fixture.h"
 #include "image_error.h"
 #include "render/cuda_device.h"
 

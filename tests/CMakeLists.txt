@@ -43,6 +43,7 @@ if(HV_HAVE_CUDA)
   # fmt first: OpenImageIO's headers emit fmt symbols into lib/image's image_output object, which
   # would otherwise be pulled in (with all of OpenImageIO) to satisfy fmt references.
   target_link_libraries(hv_cuda_tests PRIVATE hv_render Catch2::Catch2 hv_warnings)
+  target_include_directories(hv_cuda_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/fixtures)
   target_link_options(hv_cuda_tests PRIVATE -Wl,--no-as-needed $<TARGET_FILE:fmt::fmt> -Wl,--as-needed)
   target_compile_options(hv_cuda_tests PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:--extended-lambda>)
   set_target_properties(hv_cuda_tests PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
