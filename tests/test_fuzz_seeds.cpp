@@ -66,7 +66,7 @@ std::string container_of(const fs::path& dir) {
   return text;
 }
 
-// Four cubes, one of each split (tests/cgns_fixture.h): a hexahedron, two wedges, six
+// Four cubes, one of each split (tests/fixtures/cgns_fixture.h): a hexahedron, two wedges, six
 // tetrahedra, six pyramids; a point scalar, a point vector and a cell scalar.
 NearBodyBlock seed_block() {
   NearBodyBlock block = test::lattice_block("hub", {0, 0, 0}, {2, 0.5, 0.5}, 4, 1, 1).block;

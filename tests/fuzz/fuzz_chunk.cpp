@@ -3,8 +3,8 @@
 // file as it is (header and table validation) and as a packed chunk (chunk_packing.h: sizes
 // and checksums made right, so that the payload decoders see the fuzzer's bytes). A base
 // chunk is decoded and its blocks checked; a step chunk is decoded against the base of
-// tests/store_fixture.h, as StoreReader::read_step does, and every variable assembled into a
-// HostStep and validated. The outcome is a sound step or an Error(corrupt_store).
+// tests/fixtures/store_fixture.h, as StoreReader::read_step does, and every variable assembled into
+// a HostStep and validated. The outcome is a sound step or an Error(corrupt_store).
 #include <unistd.h>
 
 #include <cstdlib>
@@ -13,11 +13,11 @@
 #include <vector>
 
 #include "chunk_packing.h"
+#include "fixtures/store_fixture.h"
 #include "fuzz_common.h"
 #include "store/chunk_io.h"
 #include "store/store_sections.h"
 #include "store/store_validate.h"
-#include "store_fixture.h"
 
 using namespace hv;
 
