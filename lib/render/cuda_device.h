@@ -24,4 +24,8 @@ std::optional<CudaDeviceInfo> find_cuda_device(std::string* why_not = nullptr);
 
 bool built_with_cuda();
 
+// How many CUDA devices this process sees (after CUDA_VISIBLE_DEVICES); 0 without CUDA, a
+// driver or a device.
+int cuda_device_count();
+
 }  // namespace hv

@@ -16,6 +16,10 @@ bool built_with_cuda() {
   return false;
 }
 
+int cuda_device_count() {
+  return 0;
+}
+
 std::unique_ptr<Backend> make_cuda_backend(const DeviceOptions&) {
   fail(ExitCode::usage,
        "--device cuda: this build of hv has no CUDA backend (nvcc was not found when it was "

@@ -1,5 +1,7 @@
 #include "render/render_options.h"
 
+#include <charconv>
+
 #include "core/error.h"
 
 namespace hv {
@@ -67,7 +69,18 @@ const char* device_name(Device device) {
 DeviceOptions parse_device_options(const std::string& device, const std::string& amr_storage,
                                    const std::string& multi_pass_launch) {
   DeviceOptions options;
-  options.device = parse_device(device, "--device");
+  const size_t colon = device.find(':');
+  options.device = parse_device(device.substr(0, colon), "--device");
+  if (colon != std::string::npos) {
+    const std::string index = device.substr(colon + 1);
+    int value = -1;
+    const auto [end, ec] = std::from_chars(index.data(), index.data() + index.size(), value);
+    if (options.device != Device::cuda || index.empty() || ec != std::errc() ||
+        end != index.data() + index.size() || value < 0)
+      fail(ExitCode::usage, "--device {}: expected cpu, cuda or cuda:K (K a device number from 0)",
+           device);
+    options.cuda_device = value;
+  }
   if (!amr_storage.empty()) options.amr_storage = parse_amr_storage(amr_storage, "--amr-storage");
   if (!multi_pass_launch.empty())
     options.multi_pass_launch = parse_multi_pass_launch(multi_pass_launch, "--multi-pass-launch");

@@ -34,10 +34,13 @@ struct DeviceOptions {
   Device device = Device::cpu;
   std::optional<AmrStorage> amr_storage = std::nullopt;
   std::optional<MultiPassLaunch> multi_pass_launch = std::nullopt;
+  // The CUDA device, an index among the visible ones: --device cuda:K, or the one the launcher's
+  // local rank picks (core/launcher.h choose_cuda_device); unset: the first.
+  std::optional<int> cuda_device = std::nullopt;
 };
 
-// The flags --device, --amr-storage and --multi-pass-launch at once; an empty string leaves
-// the choice to the backend.
+// The flags --device (cpu, cuda or cuda:K), --amr-storage and --multi-pass-launch at once; an
+// empty string leaves the choice to the backend.
 DeviceOptions parse_device_options(const std::string& device, const std::string& amr_storage,
                                    const std::string& multi_pass_launch);
 

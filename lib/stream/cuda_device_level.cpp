@@ -37,17 +37,21 @@ class CudaUpload : public DeviceUpload {
 
 class CudaDeviceLevel : public DeviceLevel {
  public:
-  explicit CudaDeviceLevel(std::string name) : name_(std::move(name)) {
+  CudaDeviceLevel(std::string name, int device) : name_(std::move(name)), device_(device) {
     HV_CUDA_CHECK(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
   }
   ~CudaDeviceLevel() override {
     cudaStreamSynchronize(stream_);
     cudaStreamDestroy(stream_);
   }
+  // Called from the cache's own thread, whose current device is not the renderer's by itself
+  // (the current device is per host thread): one GPU per rank needs it set here.
   std::unique_ptr<DeviceUpload> upload(const HostStep& step) override {
+    HV_CUDA_CHECK(cudaSetDevice(device_));
     return std::make_unique<CudaUpload>(step, stream_);
   }
   uint64_t free_bytes() const override {
+    HV_CUDA_CHECK(cudaSetDevice(device_));
     size_t free = 0, total = 0;
     HV_CUDA_CHECK(cudaMemGetInfo(&free, &total));
     return free;
@@ -56,6 +60,7 @@ class CudaDeviceLevel : public DeviceLevel {
 
  private:
   std::string name_;
+  int device_ = 0;
   cudaStream_t stream_ = nullptr;
 };
 
@@ -72,7 +77,7 @@ std::unique_ptr<DeviceLevel> make_cuda_device_level(std::string* why_not) {
     cudaGetLastError();
     return nullptr;
   }
-  return std::make_unique<CudaDeviceLevel>(properties.name);
+  return std::make_unique<CudaDeviceLevel>(properties.name, device);
 }
 
 #else

@@ -130,7 +130,7 @@ class CudaLaunch {
 
 class CudaBackend final : public Backend {
  public:
-  CudaBackend(AmrStorage storage, MultiPassLaunch launch) {
+  CudaBackend(AmrStorage storage, MultiPassLaunch launch, int device) {
     CudaState& s = s_;
     s.storage = storage;
     s.launch = launch;
@@ -139,6 +139,12 @@ class CudaBackend final : public Backend {
       cudaGetLastError();
       fail(ExitCode::runtime, "--device cuda: no usable CUDA device on this machine");
     }
+    if (device >= count)
+      fail(ExitCode::usage, "--device cuda:{}: this process sees {} CUDA devices (0 to {})", device,
+           count, count - 1);
+    // The device is per host thread: this one renders; the step cache's thread sets the same
+    // device for its uploads (stream/cuda_device_level.cpp).
+    HV_CUDA_CHECK(cudaSetDevice(device));
     HV_CUDA_CHECK(cudaStreamCreateWithFlags(&s.stream, cudaStreamNonBlocking));
     HV_CUDA_CHECK(cudaEventCreate(&s.start));
     HV_CUDA_CHECK(cudaEventCreate(&s.stop));
@@ -261,7 +267,8 @@ class CudaBackend final : public Backend {
 std::unique_ptr<Backend> make_cuda_backend(const DeviceOptions& options) {
   return std::make_unique<CudaBackend>(
       options.amr_storage.value_or(AmrStorage::texture),
-      options.multi_pass_launch.value_or(MultiPassLaunch::per_pass));
+      options.multi_pass_launch.value_or(MultiPassLaunch::per_pass),
+      options.cuda_device.value_or(0));
 }
 
 }  // namespace hv
