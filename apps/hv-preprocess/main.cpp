@@ -2,17 +2,22 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <string>
 #include <vector>
 
+#include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
 #include "core/cli.h"
 #include "core/error.h"
+#include "core/launcher.h"
 #include "core/parse.h"
 #include "import/paired_series.h"
 #include "import/vtk_series.h"
 #include "import/vtk_source.h"
+#include "store/store_lock.h"
+#include "store/store_shards.h"
 
 namespace {
 
@@ -48,10 +53,11 @@ int main(int argc, char** argv) {
   CLI::App app{"Preprocess a hybrid-grid time series into a chunked store", "hv-preprocess"};
   hv::CommonOptions common;
   hv::add_common_options(app, common);
-  std::string series_path, output, steps, fields, magnitudes, compress = "none", pair = "time";
+  std::string series_path, output, steps, fields, magnitudes, compress = "none", pair = "time",
+                                                              shard;
   std::vector<std::string> offbody;
   bool resume = false, force = false, list = false, skip_unsupported = false, no_gradients = false,
-       strict_cells = false;
+       strict_cells = false, finalize = false;
   int kd_leaf_cells = 16, in_flight = 0;
   // Checked in the body, so that CLI11 reports an unknown flag before a missing positional.
   app.add_option("series", series_path,
@@ -79,12 +85,36 @@ int main(int argc, char** argv) {
   app.add_flag("--no-gradients", no_gradients,
                "Store no vertex gradients (smaller steps; the renderer then needs lighting off)");
   app.add_flag("--list-fields", list, "List the fields of the series and exit");
+  app.add_option("--shard", shard,
+                 "Write shard I of N (from 0) of the store's steps, e.g. 2/8, beside the other "
+                 "shards; default from Slurm or MPI variables (docs/cluster.md), else the whole "
+                 "store");
+  app.add_flag("--finalize", finalize,
+               "Write the manifest of a store whose shards have all finished (the last shard "
+               "does it too), or say which shards are missing");
   app.add_flag("--skip-unsupported-cells", skip_unsupported,
                "Drop cells of unsupported types instead of rejecting the input");
   app.add_flag("--strict-cells", strict_cells,
                "Reject warped cells that the conforming rule cannot split into positive "
                "tetrahedra, instead of splitting them otherwise or leaving them out");
   return hv::run_app(app, common, argc, argv, [&]() -> int {
+    if (finalize) {
+      if (output.empty())
+        hv::fail(hv::ExitCode::usage, "--finalize: -o/--output names the store to finish");
+      std::error_code ec;
+      if (!std::filesystem::is_directory(output, ec))
+        hv::fail(hv::ExitCode::usage, "--finalize -o {}: no such store directory", output);
+      // No whole-store writer may be at work meanwhile; shards may (their parts are read once).
+      const hv::WriterLock lock = hv::lock_store(output, "finalize", "hv-preprocess --finalize");
+      const hv::FinalizeResult result = hv::finalize_sharded_store(output);
+      if (!result.complete)
+        hv::fail(hv::ExitCode::corrupt_store,
+                 "{}: unfinished: {} of {} steps are there; missing {}: rerun those shards with "
+                 "--resume",
+                 output, result.steps_done, result.steps, result.describe_missing());
+      spdlog::info("{}: every step is there ({}); the manifest is written", output, result.steps);
+      return 0;
+    }
     if (series_path.empty())
       hv::fail(hv::ExitCode::usage, "the series (.pvd or .cgns) is required");
     // A .pvd alone is read as it always was; anything else through the paired reader.
@@ -112,6 +142,9 @@ int main(int argc, char** argv) {
     options.steps_in_flight = in_flight;
     options.progress = common.progress_mode();
     options.handle_interrupts = true;  // SIGINT/SIGTERM: finish the steps in flight, exit 130/143
+    options.shard = hv::resolve_shard(shard, hv::process_environment());
+    if (options.shard.sharded())
+      spdlog::info("shard {} of the steps (from {})", options.shard.text(), options.shard.source);
     // Failure injection for the tests: a real signal once N chunks are written, SIGKILL
     // (nothing is cleaned up) unless HV_TEST_SIGNAL names INT or TERM; HV_TEST_SIGNAL_TWICE
     // sends it twice at once, as an impatient user does.

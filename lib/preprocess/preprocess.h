@@ -13,6 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/launcher.h"
 #include "core/progress.h"
 #include "mesh/gradients.h"
 #include "mesh/hybrid_step.h"
@@ -78,10 +79,15 @@ struct PreprocessOptions {
   // steps in flight are finished and written, the run's temporaries removed, and the run
   // throws Error(130 or 143). The previous handlers come back afterwards.
   bool handle_interrupts = false;
+  // One shard of the store (--shard I/N, core/launcher.h): the chunks of its block of steps,
+  // base.chunk when the block holds step 0, and its part record; the shard that finds every
+  // part there writes the manifest (store/store_shards.h). Every shard computes step 0 in
+  // memory (the base its deltas need). 0 of 1: the whole store, as one process.
+  Shard shard;
 };
 
 struct PreprocessReport {
-  uint64_t steps = 0;
+  uint64_t steps = 0;          // this run's (a shard's block)
   uint64_t steps_written = 0;  // steps computed in this run
   uint64_t steps_kept = 0;     // verified chunks kept by --resume
   StageTimes times;            // summed over the computed steps
@@ -89,7 +95,8 @@ struct PreprocessReport {
   std::array<uint64_t, 16> section_bytes{};  // stored bytes per SectionKind, all step chunks
   uint64_t base_bytes = 0;
   uint64_t store_bytes = 0;
-  StepCounters counters;  // summed
+  StepCounters counters;          // summed
+  bool manifest_written = false;  // a shard: it was the one that found every part and finished
 };
 
 // Steps to preprocess, wherever they come from: an importer (lib/import: the VTK series,

@@ -25,6 +25,7 @@
 #include "store/chunk_io.h"
 #include "store/manifest.h"
 #include "store/store_sections.h"
+#include "store/store_shards.h"
 
 namespace hv {
 
@@ -95,11 +96,23 @@ PreprocessReport preprocess_source(const StepSource& source, const PreprocessOpt
   }
   auto stop_requested = [&] { return interrupts && interrupt_requested(); };
 
-  PreparedStore prepared = prepare_store_directory(options.output, options.mode);
+  // This process's steps: all of them, or a shard's block (the base goes with step 0).
+  const Shard& shard = options.shard;
+  const bool sharded = shard.sharded();
+  const IndexBlock block = shard_block(int64_t(source_steps.size()), shard);
+  const bool with_base = block.contains(0);
+  if (sharded && block.count == 0) {
+    spdlog::info("{}: shard {} has no steps (the store has {}); nothing to do", options.output,
+                 shard.text(), source_steps.size());
+    return PreprocessReport{};
+  }
+  PreparedStore prepared = sharded ? prepare_shard_directory(options.output, options.mode, shard,
+                                                             block, with_base, fingerprint)
+                                   : prepare_store_directory(options.output, options.mode);
   const bool created = prepared.created;
   const StoreWriter writer(options.output, fingerprint, options.codec);
   PreprocessReport report;
-  report.steps = source_steps.size();
+  report.steps = uint64_t(block.count);
   std::mutex report_mutex;
   std::atomic<uint64_t> chunks_written{0};
   auto note_chunk = [&] {
@@ -183,23 +196,29 @@ PreprocessReport preprocess_source(const StepSource& source, const PreprocessOpt
            "{}: the store was made with other settings (fingerprint {}, this run {}); --resume "
            "finishes a store with the same input and settings; pass --force to rebuild it",
            options.output, checksum_hex(existing->fingerprint), checksum_hex(fingerprint));
-    kept_base = writer.verified_base_chunk();
-    parallel_for(0, int64_t(source_steps.size()), [&](int64_t i) {
+    if (with_base) kept_base = writer.verified_base_chunk();
+    parallel_for(block.first, block.end(), [&](int64_t i) {
       if (!stop_requested()) kept[size_t(i)] = writer.verified_step_chunk(size_t(i));
     });
-    bool complete = existing && kept_base && existing->steps.size() == source_steps.size();
+    // Complete: a manifest of this run's steps that lists exactly the chunks that verify (of
+    // this shard's block, for a shard).
+    bool complete =
+        existing && (kept_base || !with_base) && existing->steps.size() == source_steps.size();
     if (complete) {
       const auto same = [](const ManifestChunk& a, const ManifestChunk& b) {
         return a.file == b.file && a.bytes == b.bytes && a.checksum == b.checksum;
       };
-      complete = same(existing->base, *kept_base);
-      for (size_t i = 0; complete && i < source_steps.size(); ++i)
+      complete = !with_base || same(existing->base, *kept_base);
+      for (int64_t b = block.first; complete && b < block.end(); ++b) {
+        const size_t i = size_t(b);
         complete = kept[i] && same(existing->steps[i].chunk, *kept[i]) &&
                    existing->steps[i].source_index == source_steps[i];
+      }
     }
     if (complete) {
-      spdlog::info("{}: complete, every chunk verifies; nothing to do", options.output);
-      report.steps_kept = source_steps.size();
+      spdlog::info("{}: complete, every chunk {}verifies; nothing to do", options.output,
+                   sharded ? fmt::format("of shard {} ", shard.text()) : std::string());
+      report.steps_kept = uint64_t(block.count);
       report.base_bytes = existing->base.bytes;
       report.store_bytes = existing->total_bytes();
       report.wall_s = seconds_since(run_start);
@@ -212,10 +231,10 @@ PreprocessReport preprocess_source(const StepSource& source, const PreprocessOpt
     fail(exit_code_for_signal(signal_number),
          "interrupted by {}: {} of {} steps are in the store; run again with --resume to finish "
          "it",
-         signal_name(signal_number), report.steps_written + report.steps_kept, source_steps.size());
+         signal_name(signal_number), report.steps_written + report.steps_kept, block.count);
   };
 
-  Progress progress("preprocess", source_steps.size(), options.progress);
+  Progress progress("preprocess", uint64_t(block.count), options.progress);
   try {
     // Step 0 first: it is the base every other step is a delta against. It is computed on
     // --resume too (deterministic, the same bytes), but written only where its chunks do not
@@ -223,7 +242,9 @@ PreprocessReport preprocess_source(const StepSource& source, const PreprocessOpt
     if (stop_requested()) throw_interrupted();
     StageTimes times0;
     const StepProduct base = compute(0, nullptr, times0);
-    if (kept_base) {
+    if (!with_base) {
+      // Another shard writes the base; this one needs it in memory for its deltas.
+    } else if (kept_base) {
       // A base that verifies but differs from this build's would make every new delta wrong.
       const ChunkWriteResult again =
           encode_base_chunk(base, fingerprint, options.codec).file_checksum();
@@ -239,7 +260,8 @@ PreprocessReport preprocess_source(const StepSource& source, const PreprocessOpt
       times0.write_s += seconds_since(start);
     }
     const int64_t source0 = source_steps[0];
-    if (kept[0]) {
+    if (!with_base) {
+    } else if (kept[0]) {
       manifest.steps[0] = {0, source0, source.times[size_t(source0)], *kept[0]};
       ++report.steps_kept;
     } else {
@@ -249,9 +271,11 @@ PreprocessReport preprocess_source(const StepSource& source, const PreprocessOpt
       report.steps_written = 1;
       note_chunk();
     }
-    report.times.add(times0);
-    report.counters = base.counters;
-    progress.advance();
+    if (with_base) {
+      report.times.add(times0);
+      report.counters = base.counters;
+      progress.advance();
+    }
 
     for (const StepBlock& b : base.blocks) {
       uint64_t cells = 0;
@@ -269,7 +293,8 @@ PreprocessReport preprocess_source(const StepSource& source, const PreprocessOpt
 
     int tokens =
         options.steps_in_flight > 0 ? options.steps_in_flight : std::clamp(thread_count(), 1, 3);
-    size_t next = 1;
+    size_t next = size_t(std::max<int64_t>(1, block.first));
+    const size_t end = size_t(block.end());
     auto keep = [&](size_t index) {
       const int64_t from = source_steps[index];
       manifest.steps[index] = {int64_t(index), from, source.times[size_t(from)], *kept[index]};
@@ -287,10 +312,9 @@ PreprocessReport preprocess_source(const StepSource& source, const PreprocessOpt
         static_cast<size_t>(tokens),
         tbb::make_filter<void, size_t>(tbb::filter_mode::serial_in_order,
                                        [&](tbb::flow_control& fc) -> size_t {
-                                         while (next < source_steps.size() && kept[next])
-                                           keep(next++);
+                                         while (next < end && kept[next]) keep(next++);
                                          // After a signal no step is started.
-                                         if (next >= source_steps.size() || stop_requested()) {
+                                         if (next >= end || stop_requested()) {
                                            fc.stop();
                                            return 0;
                                          }
@@ -325,13 +349,37 @@ PreprocessReport preprocess_source(const StepSource& source, const PreprocessOpt
               progress.advance();
             }));
     if (stop_requested()) throw_interrupted();
-    writer.finish(manifest);
+    if (sharded) {
+      Manifest part = manifest;
+      part.steps.assign(manifest.steps.begin() + block.first, manifest.steps.begin() + block.end());
+      if (!with_base) part.base = ManifestChunk{};
+      write_shard_part(options.output, shard, part, source_steps.size());
+      const FinalizeResult finished = finalize_sharded_store(options.output);
+      report.manifest_written = finished.complete;
+      if (finished.complete)
+        spdlog::info("{}: shard {} was the last; every part is there, manifest written",
+                     options.output, shard.text());
+      else
+        spdlog::info(
+            "{}: shard {} done; {} of {} steps in the store, waiting for {}; the last shard to "
+            "finish writes the manifest (or hv-preprocess --finalize)",
+            options.output, shard.text(), finished.steps_done, finished.steps,
+            finished.describe_missing());
+    } else {
+      writer.finish(manifest);
+      remove_shard_parts(options.output);  // of an unfinished sharded run, now finished whole
+    }
   } catch (...) {
     progress.finish();
     std::error_code ec;
     remove_own_temporaries(options.output);
     const bool any_chunk = has_step_chunk(options.output);
-    if (created && !any_chunk) {
+    if (sharded) {
+      spdlog::warn(
+          "{}: shard {} unfinished; its finished chunks are kept: rerun it with --shard "
+          "{} --resume",
+          options.output, shard.text(), shard.text());
+    } else if (created && !any_chunk) {
       fs::remove(fs::path(options.output) / kBaseChunkName, ec);
       prepared.lock.release();
       fs::remove(options.output, ec);  // only when empty: another process may have come since
@@ -342,16 +390,17 @@ PreprocessReport preprocess_source(const StepSource& source, const PreprocessOpt
     throw;
   }
   progress.finish();
-  report.base_bytes = manifest.base.bytes;
-  report.store_bytes = manifest.total_bytes();
+  report.base_bytes = with_base ? manifest.base.bytes : 0;
+  report.store_bytes = manifest.total_bytes();  // of this run's chunks, for a shard
   report.wall_s = seconds_since(run_start);
   spdlog::info(
-      "{}: {} steps ({} computed, {} kept), {} in {:.2f}s; {} flipped cells, {} "
+      "{}{}: {} steps ({} computed, {} kept), {} in {:.2f}s; {} flipped cells, {} "
       "Steiner points, {} cell-to-point arrays, {} gradient fallbacks ({} widened)",
-      options.output, report.steps, report.steps_written, report.steps_kept,
-      format_bytes(report.store_bytes), report.wall_s, report.counters.flipped_cells,
-      report.counters.steiner_points, report.counters.cell_to_point_arrays,
-      report.counters.gradient_fallbacks, report.counters.gradient_widened);
+      options.output, sharded ? " shard " + shard.text() : std::string(), report.steps,
+      report.steps_written, report.steps_kept, format_bytes(report.store_bytes), report.wall_s,
+      report.counters.flipped_cells, report.counters.steiner_points,
+      report.counters.cell_to_point_arrays, report.counters.gradient_fallbacks,
+      report.counters.gradient_widened);
   return report;
 }
 

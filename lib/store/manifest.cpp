@@ -140,11 +140,11 @@ json manifest_to_json(const Manifest& m) {
                 {"amr_patches", m.amr_patches},
                 {"domain", box_json(m.domain)}}},
               {"variables", variables},
-              {"base", chunk_json(m.base)},
+              {"base", m.base.file.empty() ? json(nullptr) : chunk_json(m.base)},
               {"steps", steps}};
 }
 
-Manifest manifest_from_json(const json& j, const std::string& where) {
+Manifest manifest_from_json(const json& j, const std::string& where, bool part) {
   Reader r(where);
   Manifest m;
   if (r.text(j, "format", "") != "hv-store") r.bad(".format", "is not \"hv-store\"");
@@ -183,19 +183,21 @@ Manifest manifest_from_json(const json& j, const std::string& where) {
     if (m.variable_index(v.name) >= 0) r.bad(path + ".name", "repeats an earlier variable");
     m.variables.push_back(std::move(v));
   }
-  m.base = r.chunk(r.at(j, "base", ""), ".base");
+  if (!part || !r.at(j, "base", "").is_null()) m.base = r.chunk(r.at(j, "base", ""), ".base");
   const json& steps = r.array(j, "steps", "");
   for (size_t i = 0; i < steps.size(); ++i) {
     const std::string path = fmt::format(".steps[{}]", i);
     ManifestStep s;
     s.index = r.integer(steps[i], "index", path);
-    if (s.index != static_cast<int64_t>(i)) r.bad(path + ".index", "is out of sequence");
+    const bool in_order = part ? s.index >= 0 && (m.steps.empty() || s.index > m.steps.back().index)
+                               : s.index == static_cast<int64_t>(i);
+    if (!in_order) r.bad(path + ".index", "is out of sequence");
     s.source_index = r.integer(steps[i], "source_index", path);
     s.time = r.number(steps[i], "time", path);
     s.chunk = r.chunk(r.at(steps[i], "chunk", path), path + ".chunk");
     m.steps.push_back(std::move(s));
   }
-  if (m.steps.empty()) r.bad(".steps", "is empty");
+  if (m.steps.empty() && !part) r.bad(".steps", "is empty");
   return m;
 }
 

@@ -62,8 +62,10 @@ struct Manifest {
 };
 
 nlohmann::json manifest_to_json(const Manifest& manifest);
-// `where` names the file in messages.
-Manifest manifest_from_json(const nlohmann::json& json, const std::string& where);
+// `where` names the file in messages. A `part` (a shard's record, store/store_shards.h) may
+// hold no base (null) and any steps in increasing order of index, none included.
+Manifest manifest_from_json(const nlohmann::json& json, const std::string& where,
+                            bool part = false);
 
 // Writes DIR/manifest.json atomically (core/atomic_file.h).
 void write_manifest(const std::string& store_dir, const Manifest& manifest);

@@ -14,6 +14,10 @@ WriterLock lock_store(const std::string& dir, const std::string& role, const std
            "{}: another writer is at work there ({}, role {}); wait for it to finish, or remove "
            "{}/{}{} once that process is known to be gone",
            dir, other.describe(), other.role, dir, kLockPrefix, other.role);
+    // A whole-store writer leaves no dead shard's lock behind: taking that role breaks the
+    // stale lock (under its break lock, core/writer_lock.h), and giving it back removes it.
+    if (role == kWholeStoreRole && !other.host.empty() && !other.may_be_alive())
+      WriterLock::acquire(dir, other.role, tool).release();
   }
   return lock;
 }

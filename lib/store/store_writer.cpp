@@ -9,6 +9,7 @@
 #include "store/chunk_io.h"
 #include "store/store_lock.h"
 #include "store/store_sections.h"
+#include "store/store_shards.h"
 
 namespace hv {
 
@@ -16,10 +17,11 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// A store holds its manifest, chunks, writer locks, and temporaries of any of these.
+// A store holds its manifest, chunks, writer locks, the part records of shards, and
+// temporaries of any of these.
 bool is_store_name(const std::string& name) {
   const std::string suffix = ".chunk";
-  return name == kManifestName || is_lock_file_name(name) ||
+  return name == kManifestName || is_lock_file_name(name) || is_shard_part_name(name) ||
          (name.size() > suffix.size() &&
           name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0);
 }
@@ -49,7 +51,68 @@ std::optional<ManifestChunk> verified_chunk(const std::string& dir, const std::s
   }
 }
 
+void refuse_foreign_files(const std::string& dir) {
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    const std::string name = entry.path().filename().string();
+    if (!is_lock_file_name(name) && !is_store_file(name))
+      fail(ExitCode::usage,
+           "{}: exists and holds files that are not part of a store ({}); refusing to touch it",
+           dir, name);
+  }
+}
+
 }  // namespace
+
+PreparedStore prepare_shard_directory(const std::string& dir, StoreOpenMode mode,
+                                      const Shard& shard, IndexBlock steps, bool with_base,
+                                      uint64_t fingerprint, const std::string& tool) {
+  PreparedStore prepared;
+  std::error_code ec;
+  // Several shards start at once: the directory may appear between the test and the making.
+  if (!fs::is_directory(dir, ec)) {
+    prepared.created = fs::create_directories(dir, ec);
+    if (!fs::is_directory(dir, ec))
+      fail(ExitCode::runtime, "{}: cannot create the store directory: {}", dir,
+           ec ? ec.message() : "exists and is not a directory");
+  }
+  prepared.lock = lock_store(dir, fmt::format("shard-{}-of-{}", shard.index, shard.count), tool);
+  refuse_foreign_files(dir);
+  // Other shards are at work here: only what dead writers of this host left goes.
+  remove_stale_temporaries(dir);
+  std::vector<std::string> own;
+  if (with_base) own.push_back(kBaseChunkName);
+  for (int64_t i = steps.first; i < steps.end(); ++i) own.push_back(step_chunk_name(size_t(i)));
+  own.push_back(shard_part_name(shard));
+  const bool has_manifest = fs::exists(fs::path(dir) / kManifestName, ec);
+  if (mode == StoreOpenMode::fresh) {
+    if (has_manifest)
+      fail(ExitCode::usage,
+           "{}: a store exists there; pass --force to overwrite this shard's part of it or "
+           "--resume to finish it",
+           dir);
+    for (const std::string& name : own)
+      if (fs::exists(fs::path(dir) / name, ec))
+        fail(ExitCode::usage,
+             "{}: {} of shard {} is there already (an earlier run of this shard?); pass --resume "
+             "to keep what verifies or --force to redo the shard",
+             dir, name, shard.text());
+  } else if (mode == StoreOpenMode::force) {
+    bool ours = false;
+    if (has_manifest) {
+      try {
+        ours = read_manifest(dir).fingerprint == fingerprint;
+      } catch (const Error&) {
+        ours = false;
+      }
+    }
+    if (has_manifest && !ours && !fs::remove(fs::path(dir) / kManifestName, ec) && ec)
+      fail(ExitCode::runtime, "{}/{}: cannot remove: {}", dir, kManifestName, ec.message());
+    const fs::path part = fs::path(dir) / shard_part_name(shard);
+    if (!fs::remove(part, ec) && ec)
+      fail(ExitCode::runtime, "{}: cannot remove: {}", part.string(), ec.message());
+  }
+  return prepared;
+}
 
 std::string step_chunk_name(size_t step) {
   return fmt::format("step_{:06d}.chunk", step);
@@ -68,18 +131,7 @@ PreparedStore prepare_store_directory(const std::string& dir, StoreOpenMode mode
   // Everything below looks at the directory under the lock, so that what it decides still
   // holds when the run writes.
   prepared.lock = lock_store(dir, kWholeStoreRole, tool);
-  bool store_like = false, foreign = false;
-  for (const auto& entry : fs::directory_iterator(dir)) {
-    const std::string name = entry.path().filename().string();
-    if (is_lock_file_name(name)) continue;
-    (is_store_file(name) ? store_like : foreign) = true;
-  }
-  if (foreign) {
-    fail(ExitCode::usage,
-         "{}: exists and holds files that are not part of a store; refusing to "
-         "touch it",
-         dir);
-  }
+  refuse_foreign_files(dir);
   // Under the whole-store lock no other writer is at work: any temporary but this process's
   // own is what a killed or failed run left. A lock taker's private file is another matter:
   // a process that is about to be refused may be writing it right now.

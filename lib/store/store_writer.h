@@ -9,6 +9,7 @@
 #include <optional>
 #include <string>
 
+#include "core/launcher.h"
 #include "core/writer_lock.h"
 #include "store/chunk_format.h"
 #include "store/manifest.h"
@@ -31,6 +32,20 @@ struct PreparedStore {
 //   force: the store's files are removed, the manifest first;
 //   resume: nothing else is touched (the run keeps what verifies and replaces the rest).
 PreparedStore prepare_store_directory(const std::string& dir, StoreOpenMode mode,
+                                      const std::string& tool = "hv-preprocess");
+
+// The same for one shard of a store written by several processes (store/store_shards.h): the
+// shard's own lock (role "shard-I-of-N", shared with the other shards, not with a whole-store
+// writer), temporaries of dead writers of this host removed (live shards' stay), and:
+//   fresh: refused when the store has a manifest, or a file of this shard is there (its steps'
+//          chunks, `steps` [first, end) of the store, base.chunk when `with_base`, its part);
+//   force: this shard's part is removed, and the manifest when it is not of this run's settings
+//          (`fingerprint`); the shard's chunks are then rewritten in place, each atomically,
+//          so a finished store of these settings stays a store throughout;
+//   resume: nothing else is touched.
+PreparedStore prepare_shard_directory(const std::string& dir, StoreOpenMode mode,
+                                      const Shard& shard, IndexBlock steps, bool with_base,
+                                      uint64_t fingerprint,
                                       const std::string& tool = "hv-preprocess");
 
 std::string step_chunk_name(size_t step);  // "step_000042.chunk"
