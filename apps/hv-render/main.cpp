@@ -2,7 +2,8 @@
 //   hv-render run.hvs --scene shot.toml -o 'frames/f.%04d.exr' [--png] [--frames 0-263:2]
 //             [--method single|multi|reference] [--size 1024x1024] [--field NAME]
 //             [--stats stats.json] [--force] [--device cpu|cuda]
-//             [--host-cache 8GiB] [--gpu-cache 8GiB]
+//             [--host-cache 8GiB] [--gpu-cache 8GiB] [--shard I/N]
+//   hv-render --merge-stats stats.json
 // --frames lists the store steps shown, in order; output frame i shows the i-th (wrapping, or
 // clamped with the scene's animation.step_mode) and is numbered i (docs/scene.md).
 #include <filesystem>
@@ -14,9 +15,12 @@
 
 #include "core/cli.h"
 #include "core/error.h"
+#include "core/launcher.h"
 #include "core/parse.h"
 #include "render/cached_step_source.h"
+#include "render/cuda_device.h"
 #include "render/frame_loop.h"
+#include "render/frame_stats_merge.h"
 #include "render/scene.h"
 #include "store/store_reader.h"
 #include "stream/cuda_device_level.h"
@@ -40,7 +44,18 @@ struct RenderOptions {
   std::string multi_pass_launch;  // the backend's default when empty
   std::string host_cache;
   std::string gpu_cache;
+  std::string shard;        // I/N; empty: from the launcher's variables, else all frames
+  std::string merge_stats;  // --merge-stats: the shards' stats into this file, nothing rendered
 };
+
+int merge_stats(const std::string& path) {
+  const hv::MergedStats merged = hv::merge_frame_stats(path);
+  spdlog::info("{}: {} shards merged: {} frames, {} rendered, {} kept, {} failed", path,
+               merged.shards, merged.frames, merged.rendered, merged.skipped, merged.failed);
+  if (merged.failed > 0)
+    spdlog::error("{} frames failed (listed in {}); rerun their shards", merged.failed, path);
+  return merged.exit_code;
+}
 
 uint64_t cache_capacity(const std::string& text, const char* flag) {
   if (text.empty()) return 0;  // from the free memory
@@ -56,6 +71,7 @@ std::string known_variables(const hv::Manifest& manifest) {
 }
 
 int render(const RenderOptions& opt, const hv::CommonOptions& common) {
+  if (!opt.merge_stats.empty()) return merge_stats(opt.merge_stats);
   if (opt.store.empty())
     hv::fail(hv::ExitCode::usage, "a store directory is required (hv-render run.hvs ...)");
   if (opt.output.empty())
@@ -69,9 +85,21 @@ int render(const RenderOptions& opt, const hv::CommonOptions& common) {
   }
   if (!opt.field.empty()) scene.field = opt.field;
   hv::check_frame_pattern(opt.output);
-  const hv::DeviceOptions device =
+  hv::DeviceOptions device =
       hv::parse_device_options(opt.device, opt.amr_storage, opt.multi_pass_launch);
   const bool cuda = device.device == hv::Device::cuda;
+  const hv::Environment env = hv::process_environment();
+  const hv::Shard shard = hv::resolve_shard(opt.shard, env);
+  if (cuda && hv::built_with_cuda()) {
+    // One GPU per rank: the local rank picks it unless --device cuda:K does.
+    const hv::DeviceChoice choice =
+        hv::choose_cuda_device(device.cuda_device, hv::cuda_device_count(), env);
+    device.cuda_device = choice.device;
+    spdlog::info("CUDA device {}: {}", choice.device, choice.reason);
+    if (choice.shared)
+      spdlog::warn("more local ranks than visible GPUs: device {} is shared with other ranks",
+                   choice.device);
+  }
   // The backend first, so that a machine without a GPU says so before any work is done.
   hv::Renderer renderer(device);
 
@@ -111,6 +139,13 @@ int render(const RenderOptions& opt, const hv::CommonOptions& common) {
   loop.png = opt.png;
   loop.force = opt.force;
   loop.schedule = hv::make_schedule(steps, scene.frame_count, scene.step_mode);
+  const int64_t movie_frames = static_cast<int64_t>(loop.schedule.size());
+  if (shard.sharded()) {
+    // This shard's block of the output frames: each frame of the movie in exactly one shard.
+    loop.frames = hv::shard_block(movie_frames, shard);
+    spdlog::info("shard {} (from {}): frames {}-{} of 0-{}", shard.text(), shard.source,
+                 loop.frames->first, loop.frames->end() - 1, movie_frames - 1);
+  }
   for (const auto& s : manifest.steps) loop.step_times.push_back(s.time);
   loop.domain = manifest.domain;
   loop.field = field;
@@ -148,7 +183,9 @@ int render(const RenderOptions& opt, const hv::CommonOptions& common) {
                hv::step_mode_name(scene.step_mode), scene.width, scene.height,
                hv::method_name(scene.method), field);
   const hv::FrameLoopResult result = hv::run_frame_loop(scene, loop, source, renderer);
-  if (!opt.stats.empty()) hv::write_frame_stats(opt.stats, scene, loop, result, opt.store);
+  if (!opt.stats.empty())
+    hv::write_frame_stats(shard.sharded() ? hv::shard_stats_path(opt.stats, shard) : opt.stats,
+                          scene, loop, result, opt.store);
   spdlog::info("{} rendered, {} kept, {} failed in {:.2f} s", result.rendered, result.skipped,
                result.failed, result.total_s);
   if (const hv::StepCache* steps_cache = source.cache()) {
@@ -216,7 +253,9 @@ int main(int argc, char** argv) {
   app.add_option("--field", opt.field, "Variable to render (overrides the scene)");
   app.add_option("--stats", opt.stats, "Write per-frame times, steps and bytes read as JSON");
   app.add_flag("--force", opt.force, "Overwrite existing frames (default: keep them)");
-  app.add_option("--device", opt.device, "cpu, or cuda when built with the CUDA backend");
+  app.add_option("--device", opt.device,
+                 "cpu, or cuda (cuda:K for device K; by default the launcher's local rank picks "
+                 "one) when built with the CUDA backend");
   app.add_option("--amr-storage", opt.amr_storage,
                  "GPU storage of the AMR samples: texture (one per patch; the default), packed "
                  "(one atlas), linear (as on the CPU)");
@@ -227,5 +266,11 @@ int main(int argc, char** argv) {
                  "Host memory for cached steps (8GiB, 512MiB); default half the free memory");
   app.add_option("--gpu-cache", opt.gpu_cache,
                  "GPU memory for cached steps (--device cuda); default 70% of the free memory");
+  app.add_option("--shard", opt.shard,
+                 "Render shard I of N (from 0), a contiguous block of the output frames, e.g. "
+                 "2/8; default from Slurm or MPI variables (docs/cluster.md), else all frames");
+  app.add_option("--merge-stats", opt.merge_stats,
+                 "Merge the shards' --stats files (STATS.shard_I_of_N.json) into STATS, check "
+                 "that every frame exists, and exit");
   return hv::run_app(app, common, argc, argv, [&]() -> int { return render(opt, common); });
 }

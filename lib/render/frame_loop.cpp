@@ -190,9 +190,14 @@ FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& optio
   // Frames whose files all exist are kept; the source is told so (kSkippedFrame) and fetches
   // nothing for them.
   const int64_t frame_count = static_cast<int64_t>(options.schedule.size());
+  const IndexBlock block = options.frames.value_or(IndexBlock{0, frame_count});
+  HV_CHECK(block.first >= 0 && block.count >= 0 && block.end() <= frame_count);
   std::vector<bool> kept(static_cast<size_t>(frame_count), false);
   std::vector<int64_t> fetch_schedule = options.schedule;
-  for (int64_t frame = 0; frame < frame_count && !options.force; ++frame) {
+  // Frames of other blocks are someone else's: nothing is fetched for them.
+  for (int64_t frame = 0; frame < frame_count; ++frame)
+    if (!block.contains(frame)) fetch_schedule[static_cast<size_t>(frame)] = kSkippedFrame;
+  for (int64_t frame = block.first; frame < block.end() && !options.force; ++frame) {
     const FrameFiles files = frame_files(options, frame);
     bool all_exist = true;
     for (const std::string& f : {files.exr, files.png})
@@ -202,13 +207,14 @@ FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& optio
   }
   source.set_schedule(fetch_schedule);
 
-  Progress progress("frames", options.schedule.size(), parse_progress_mode(options.progress));
+  Progress progress("frames", static_cast<uint64_t>(block.count),
+                    parse_progress_mode(options.progress));
   // The step the renderer holds, kept alive here: the renderer's acceleration data point into
   // its buffers. `renderer_ready` is false until set_step succeeded for it.
   AcquiredStep held;
   bool renderer_ready = false;
   std::optional<RenderSettings> settings;
-  for (int64_t frame = 0; frame < frame_count; ++frame) {
+  for (int64_t frame = block.first; frame < block.end(); ++frame) {
     FrameRecord record;
     record.frame = frame;
     record.step = options.schedule[static_cast<size_t>(frame)];
@@ -231,7 +237,7 @@ FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& optio
       spdlog::warn(
           "interrupted (signal {}) before frame {} of {}; the frames written are "
           "complete and a rerun skips them",
-          result.interrupted_by, frame, frame_count);
+          result.interrupted_by, frame, block.end());
       break;
     }
     try {
@@ -371,6 +377,10 @@ void write_frame_stats(const std::string& path, const Scene& scene, const FrameL
       {"output", options.output_pattern},
       {"step_mode", step_mode_name(scene.step_mode)},
       {"frame_rate", scene.frame_rate},
+      {"movie_frames", options.schedule.size()},
+      {"block",
+       {{"first", options.frames ? options.frames->first : 0},
+        {"count", options.frames ? options.frames->count : int64_t(options.schedule.size())}}},
       {"frames", frames},
       {"failed", failed},
       {"totals",

@@ -19,6 +19,7 @@
 
 #include "core/error.h"
 #include "core/interrupt.h"
+#include "core/launcher.h"
 #include "render/renderer.h"
 #include "render/scene.h"
 #include "store/host_step.h"
@@ -89,6 +90,10 @@ struct FrameLoopOptions {
   // SIGINT/SIGTERM stop the loop between frames (every finished frame complete, no partial
   // file) instead of ending the process; the handlers are put back afterwards.
   bool handle_interrupts = true;
+  // The output frames rendered now, a block of the schedule (a shard's, hv-render --shard);
+  // unset: all. Frame numbers, cameras and files stay those of the whole movie, so blocks
+  // rendered apart give the frames of one run.
+  std::optional<IndexBlock> frames;
 };
 
 enum class FrameStatus { rendered, skipped, failed };
