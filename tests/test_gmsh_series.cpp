@@ -25,18 +25,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// Runs a shell command, returning its exit code and output (stdout and stderr).
-ToolRun run_command(const std::string& command) {
-  std::FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  REQUIRE(pipe != nullptr);
-  std::string output;
-  char buffer[4096];
-  size_t n = 0;
-  while ((n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0) output.append(buffer, n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
-}
-
 // The test-size GMSH series (about 6K near-body cells, 2 steps), made once per test case.
 fs::path make_gmsh_series(const fs::path& dir) {
   const fs::path series = dir / "gmsh";

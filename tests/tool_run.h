@@ -33,13 +33,10 @@ inline std::string tool_path(const std::string& tool) {
   return dir + "/" + tool;
 }
 
-// Runs `env tool args` through the shell (env: VAR=value assignments, may be empty) and
-// returns its exit code and everything it printed.
-inline ToolRun run_tool(const std::string& tool, const std::string& args,
-                        const std::string& env = {}) {
-  const std::string command =
-      (env.empty() ? "" : env + " ") + tool_path(tool) + " " + args + " 2>&1";
-  std::FILE* pipe = popen(command.c_str(), "r");
+// Runs a shell command and returns its exit code and everything it printed (stdout and
+// stderr).
+inline ToolRun run_command(const std::string& command) {
+  std::FILE* pipe = popen((command + " 2>&1").c_str(), "r");
   REQUIRE(pipe != nullptr);
   std::string output;
   char buffer[4096];
@@ -47,6 +44,13 @@ inline ToolRun run_tool(const std::string& tool, const std::string& args,
   while ((n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0) output.append(buffer, n);
   const int status = pclose(pipe);
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+}
+
+// Runs `env tool args` through the shell (env: VAR=value assignments, may be empty) and
+// returns its exit code and everything it printed.
+inline ToolRun run_tool(const std::string& tool, const std::string& args,
+                        const std::string& env = {}) {
+  return run_command((env.empty() ? "" : env + " ") + tool_path(tool) + " " + args);
 }
 
 // A tool started in the background (its output into `log`), for tests that kill it or run two
