@@ -90,10 +90,10 @@ int render(const RenderOptions& opt, const hv::CommonOptions& common) {
   const bool cuda = device.device == hv::Device::cuda;
   const hv::Environment env = hv::process_environment();
   const hv::Shard shard = hv::resolve_shard(opt.shard, env);
-  if (cuda && hv::built_with_cuda()) {
+  const int visible_gpus = cuda ? hv::cuda_device_count() : 0;
+  if (visible_gpus > 0) {  // none: the renderer below says why (no GPU, no CUDA backend)
     // One GPU per rank: the local rank picks it unless --device cuda:K does.
-    const hv::DeviceChoice choice =
-        hv::choose_cuda_device(device.cuda_device, hv::cuda_device_count(), env);
+    const hv::DeviceChoice choice = hv::choose_cuda_device(device.cuda_device, visible_gpus, env);
     device.cuda_device = choice.device;
     spdlog::info("CUDA device {}: {}", choice.device, choice.reason);
     if (choice.shared)
