@@ -11,8 +11,35 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 
 #include "core/error.h"
+#include "core/progress.h"
 
 namespace hv {
+
+namespace {
+
+// The console sink behind a progress bar: each line clears the bar first and has it drawn
+// again after (core/progress.h), so that a log line never continues the bar's line.
+class AboveProgressSink final : public spdlog::sinks::sink {
+ public:
+  explicit AboveProgressSink(std::shared_ptr<spdlog::sinks::sink> inner)
+      : inner_(std::move(inner)) {}
+  void log(const spdlog::details::log_msg& msg) override {
+    write_above_progress([&] {
+      inner_->log(msg);
+      inner_->flush();
+    });
+  }
+  void flush() override { inner_->flush(); }
+  void set_pattern(const std::string& pattern) override { inner_->set_pattern(pattern); }
+  void set_formatter(std::unique_ptr<spdlog::formatter> formatter) override {
+    inner_->set_formatter(std::move(formatter));
+  }
+
+ private:
+  std::shared_ptr<spdlog::sinks::sink> inner_;
+};
+
+}  // namespace
 
 bool stderr_supports_color() {
   const char* no_color = std::getenv("NO_COLOR");
@@ -25,7 +52,10 @@ void setup_logging(const LogOptions& options) {
   auto console = std::make_shared<spdlog::sinks::stderr_color_sink_mt>(
       stderr_supports_color() ? spdlog::color_mode::automatic : spdlog::color_mode::never);
   console->set_pattern("%^%l%$: %v");
-  sinks.push_back(console);
+  console->set_level(spdlog::level::trace);
+  auto above_progress = std::make_shared<AboveProgressSink>(console);
+  above_progress->set_level(spdlog::level::trace);
+  sinks.push_back(above_progress);
   if (!options.log_file.empty()) {
     try {
       auto file = std::make_shared<spdlog::sinks::basic_file_sink_mt>(options.log_file, true);
@@ -42,7 +72,6 @@ void setup_logging(const LogOptions& options) {
   if (options.verbosity == 1) level = spdlog::level::debug;
   if (options.verbosity >= 2) level = spdlog::level::trace;
   logger->set_level(level);
-  console->set_level(spdlog::level::trace);
   logger->flush_on(spdlog::level::warn);
   spdlog::set_default_logger(logger);
   spdlog::cfg::load_env_levels();  // SPDLOG_LEVEL=debug etc. wins over the flags

@@ -31,44 +31,45 @@ bool parse_int(const std::string& s, int64_t& value) {
 
 }  // namespace
 
-std::vector<int64_t> parse_index_list(const std::string& text) {
+std::vector<int64_t> parse_index_list(const std::string& text, Repeats repeats,
+                                      const std::string& flag) {
+  const std::string where =
+      flag.empty() ? fmt::format("index list '{}'", text) : fmt::format("{} {}", flag, text);
   std::vector<int64_t> result;
   std::unordered_set<int64_t> seen;
   const std::string all = trim(text);
-  if (all.empty()) fail(ExitCode::usage, "empty index list");
+  if (all.empty()) fail(ExitCode::usage, "{}: empty index list", where);
   size_t start = 0;
   while (start <= all.size()) {
     size_t comma = all.find(',', start);
     if (comma == std::string::npos) comma = all.size();
     const std::string item = trim(all.substr(start, comma - start));
-    if (item.empty()) fail(ExitCode::usage, "index list '{}': empty item", text);
+    if (item.empty()) fail(ExitCode::usage, "{}: empty item", where);
     int64_t first = 0, last = 0, stride = 1;
     std::string range = item;
     const size_t colon = item.find(':');
     if (colon != std::string::npos) {
       range = item.substr(0, colon);
       if (!parse_int(item.substr(colon + 1), stride) || stride < 1)
-        fail(ExitCode::usage, "index list '{}': bad stride in '{}' (expected an integer >= 1)",
-             text, item);
+        fail(ExitCode::usage, "{}: bad stride in '{}' (expected an integer >= 1)", where, item);
     }
     const size_t dash = range.find('-', 1);  // a leading '-' would be a sign: rejected below
     if (dash == std::string::npos) {
       if (!parse_int(range, first) || first < 0)
-        fail(ExitCode::usage, "index list '{}': '{}' is not a non-negative integer", text, range);
+        fail(ExitCode::usage, "{}: '{}' is not a non-negative integer", where, range);
       last = first;
       if (colon != std::string::npos)
-        fail(ExitCode::usage, "index list '{}': a stride needs a range, as in 0-10:2", text);
+        fail(ExitCode::usage, "{}: a stride needs a range, as in 0-10:2", where);
     } else {
       if (!parse_int(range.substr(0, dash), first) || !parse_int(range.substr(dash + 1), last) ||
           first < 0 || last < 0)
-        fail(ExitCode::usage, "index list '{}': bad range '{}' (expected A-B)", text, range);
-      if (last < first)
-        fail(ExitCode::usage, "index list '{}': range '{}' runs backwards", text, range);
+        fail(ExitCode::usage, "{}: bad range '{}' (expected A-B)", where, range);
+      if (last < first) fail(ExitCode::usage, "{}: range '{}' runs backwards", where, range);
     }
     if ((last - first) / stride > 100'000'000)
-      fail(ExitCode::usage, "index list '{}': range '{}' is too long", text, range);
+      fail(ExitCode::usage, "{}: range '{}' is too long", where, range);
     for (int64_t i = first; i <= last; i += stride)
-      if (seen.insert(i).second) result.push_back(i);
+      if (repeats == Repeats::keep || seen.insert(i).second) result.push_back(i);
     start = comma + 1;
   }
   return result;

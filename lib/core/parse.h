@@ -8,9 +8,16 @@
 
 namespace hv {
 
+enum class Repeats {
+  drop,  // a set of indices (hv-preprocess --steps): the first occurrence of each is kept
+  keep,  // a sequence (hv-render --steps): "0,0,0" is three entries
+};
+
 // "0-263:2", "5", "1,4,9", "0-10,20-30:5": ranges are inclusive, ":S" is the stride (S >= 1).
-// Returns the indices in the order written, duplicates removed (first occurrence kept).
-std::vector<int64_t> parse_index_list(const std::string& text);
+// Returns the indices in the order written. Messages start with "FLAG TEXT: " when `flag` is
+// given ("--steps 5-2: range 5-2 runs backwards"), with "index list 'TEXT': " otherwise.
+std::vector<int64_t> parse_index_list(const std::string& text, Repeats repeats = Repeats::drop,
+                                      const std::string& flag = {});
 
 struct ImageSize {
   int width = 0;

@@ -11,6 +11,16 @@
 
 namespace hv {
 
+namespace {
+
+// The bar on the screen now (at most one: tools show one progress display at a time). Lock
+// order: g_active_mutex, then the bar's own mutex; a Progress never takes g_active_mutex while
+// holding its own.
+std::mutex g_active_mutex;
+Progress* g_active = nullptr;
+
+}  // namespace
+
 ProgressMode parse_progress_mode(const std::string& text) {
   if (text == "auto") return ProgressMode::automatic;
   if (text == "always") return ProgressMode::always;
@@ -26,10 +36,33 @@ Progress::Progress(std::string label, uint64_t total, ProgressMode mode, std::FI
   bar_ = mode == ProgressMode::always || (mode == ProgressMode::automatic && tty);
   color_ = bar_ && tty && stderr_supports_color();
   start_ = last_draw_ = std::chrono::steady_clock::now();
+  if (enabled_ && bar_) {
+    std::lock_guard<std::mutex> lock(g_active_mutex);
+    g_active = this;
+  }
 }
 
 Progress::~Progress() {
   finish();
+}
+
+void write_above_progress(const std::function<void()>& write) {
+  std::lock_guard<std::mutex> lock(g_active_mutex);
+  Progress* bar = g_active;
+  if (bar == nullptr) {
+    write();
+    return;
+  }
+  std::lock_guard<std::mutex> bar_lock(bar->mutex_);
+  const bool was_drawn = bar->drawn_;
+  if (was_drawn) bar->clear_line();
+  write();
+  if (was_drawn) bar->draw(false);
+}
+
+void Progress::clear_line() {
+  std::fputs("\r\x1b[K", out_);
+  std::fflush(out_);
 }
 
 static std::string format_duration(double seconds) {
@@ -71,6 +104,10 @@ void Progress::advance(uint64_t count) {
 }
 
 void Progress::finish() {
+  {
+    std::lock_guard<std::mutex> lock(g_active_mutex);
+    if (g_active == this) g_active = nullptr;
+  }
   std::lock_guard<std::mutex> lock(mutex_);
   if (finished_ || !enabled_) return;
   finished_ = true;
@@ -80,9 +117,14 @@ void Progress::finish() {
 void Progress::draw(bool final_line) {
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  const std::string line = format_line(label_, done_.load(), total_, elapsed, bar_, color_);
+  const uint64_t done = done_.load();
+  // A plain final line that would repeat the last one (everything done) is left out.
+  if (!bar_ && final_line && done == last_drawn_done_) return;
+  last_drawn_done_ = done;
+  const std::string line = format_line(label_, done, total_, elapsed, bar_, color_);
   if (bar_) {
     std::fprintf(out_, "\r%s\x1b[K%s", line.c_str(), final_line ? "\n" : "");
+    drawn_ = !final_line;
   } else {
     std::fprintf(out_, "%s\n", line.c_str());
   }

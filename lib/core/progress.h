@@ -1,6 +1,8 @@
 // Progress reporting for long jobs. On a terminal: one redrawn bar with count, rate and ETA.
 // Otherwise (a pipe, a batch log): a plain line at most every `plain_interval_s` seconds and
-// one at the end. NO_COLOR turns off the colour of the bar.
+// one at the end. NO_COLOR turns off the colour of the bar. While a bar is on the screen, a log
+// line goes through write_above_progress(): the bar is cleared, the line written, the bar drawn
+// again, so that the two never share a line.
 #pragma once
 
 #include <atomic>
@@ -8,6 +10,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <mutex>
+#include <functional>
 #include <string>
 
 namespace hv {
@@ -37,7 +40,11 @@ class Progress {
   double plain_interval_s = 5.0;
 
  private:
+  friend void write_above_progress(const std::function<void()>& write);
   void draw(bool final_line);
+  void clear_line();
+  bool drawn_ = false;          // the bar is on the screen (not yet ended by a newline)
+  uint64_t last_drawn_done_ = UINT64_MAX;  // the count of the last plain line
 
   std::string label_;
   uint64_t total_;
@@ -51,5 +58,9 @@ class Progress {
   std::chrono::steady_clock::time_point start_;
   std::chrono::steady_clock::time_point last_draw_;
 };
+
+// Runs `write` (which prints whole lines to the bar's stream) with the bar of the active Progress
+// cleared before and drawn again after; just runs it when no bar is shown. Thread-safe.
+void write_above_progress(const std::function<void()>& write);
 
 }  // namespace hv

@@ -1,10 +1,12 @@
-// The [cuda] tests run everywhere: without a usable GPU each one says why and passes.
+// The [cuda] tests run everywhere: without a usable GPU each one says why and is reported as
+// skipped (tests/skip.h).
 #pragma once
 
 #include <string>
 
 #include <catch2/catch.hpp>
 
+#include "../skip.h"
 #include "render/gpu.h"
 
 namespace hv::test {
@@ -12,7 +14,7 @@ namespace hv::test {
 inline bool have_gpu() {
   std::string why;
   if (find_gpu(&why)) return true;
-  WARN("skipped: " << why);
+  skip(why);
   return false;
 }
 
