@@ -96,6 +96,8 @@ int main(int argc, char** argv) {
                                    : hv::list_fields(hv::open_series(series_path), 0));
     if (output.empty())
       hv::fail(hv::ExitCode::usage, "-o/--output: the store directory is required");
+    // Checked here so that a malformed list names the flag; the run parses it again.
+    if (!steps.empty()) hv::parse_index_list(steps, hv::Repeats::drop, "--steps");
     hv::PreprocessOptions options;
     options.series_path = series_path;
     options.output = output;

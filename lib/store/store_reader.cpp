@@ -34,8 +34,30 @@ std::string section_label(const SectionEntry& e) {
 }  // namespace
 
 StoreReader StoreReader::open(const std::string& store_dir) {
-  if (!fs::is_directory(store_dir)) {
-    fail(ExitCode::corrupt_store, "{}: not a store directory", store_dir);
+  // What the path is decides the code: nothing there is a usage error (a mistyped name), a
+  // file or a directory without any store file is not a store (invalid input), chunks without
+  // a manifest are a store whose writing stopped (corrupt), as is a damaged manifest.
+  std::error_code ec;
+  const fs::file_status status = fs::status(store_dir, ec);
+  if (!fs::exists(status))
+    fail(ExitCode::usage, "{}: no such store (nothing is there; hv-preprocess makes one)",
+         store_dir);
+  if (!fs::is_directory(status))
+    fail(ExitCode::invalid_input,
+         "{}: not a store: a store is the directory hv-preprocess writes (this is a file)",
+         store_dir);
+  if (!fs::exists(fs::path(store_dir) / kManifestName, ec)) {
+    bool chunks = false;
+    for (const auto& entry : fs::directory_iterator(store_dir, ec))
+      chunks = chunks || entry.path().extension() == ".chunk";
+    if (chunks)
+      fail(ExitCode::corrupt_store,
+           "{}: an unfinished store: chunks but no {} (hv-preprocess stopped before the end; "
+           "--resume finishes it)",
+           store_dir, kManifestName);
+    fail(ExitCode::invalid_input, "{}: not a store: the directory has no {} (hv-preprocess makes "
+         "a store from a series)",
+         store_dir, kManifestName);
   }
   auto state = std::make_shared<State>();
   state->dir = store_dir;
@@ -104,6 +126,38 @@ std::pair<float, float> StoreReader::value_range(size_t variable) const {
     any = true;
   }
   return {lo, hi};
+}
+
+std::optional<std::pair<float, float>> StoreReader::value_quantiles(size_t variable,
+                                                                    double lo_fraction,
+                                                                    double hi_fraction) const {
+  HV_CHECK(variable < state_->manifest.variables.size());
+  std::vector<ValueHistogram> histograms;
+  for (size_t step = 0; step < step_count(); ++step) {
+    ValueHistogram h = read_summary(step).variables.at(variable).histogram;
+    if (h.empty()) return std::nullopt;  // a store written before the histograms
+    histograms.push_back(std::move(h));
+  }
+  return histogram_quantiles(histograms, lo_fraction, hi_fraction);
+}
+
+uint64_t StoreReader::step_read_bytes(size_t step, const StepNeeds& needs) const {
+  const int variable = state_->manifest.variable_index(needs.field);
+  HV_CHECK(variable >= 0);
+  const ChunkFile chunk =
+      ChunkFile::open(chunk_path(step), state_->manifest.steps[step].chunk.bytes);
+  // The sections read_parts decodes for these needs (ChunkFile::read counts entry.size).
+  uint64_t bytes = 0;
+  for (const SectionEntry& e : chunk.sections()) {
+    const auto kind = static_cast<SectionKind>(e.kind);
+    const bool per_variable = kind == SectionKind::values || kind == SectionKind::gradients ||
+                              kind == SectionKind::amr_patches || kind == SectionKind::amr_values;
+    if (per_variable && e.variable != static_cast<uint32_t>(variable)) continue;
+    if (kind == SectionKind::gradients && !needs.gradients) continue;
+    if (kind == SectionKind::kd_stage2 && !needs.kd_stage2) continue;
+    bytes += e.size;
+  }
+  return bytes;
 }
 
 StepProduct StoreReader::read_parts(size_t step, int variable, bool gradients, bool kd_stage2,

@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -51,6 +52,14 @@ class StoreReader {
   // few KiB per step): the renderer's automatic colour range, the same for every piece of a
   // movie. Steps without a finite value (range 0, 0) count only when all are such.
   std::pair<float, float> value_range(size_t variable) const;
+  // The values below which the fractions lo_fraction and hi_fraction of all of variable
+  // `variable`'s values over every step lie, from the summaries' histograms: an automatic
+  // range that one peak cannot flatten. Nothing for a store written before the histograms.
+  std::optional<std::pair<float, float>> value_quantiles(size_t variable, double lo_fraction,
+                                                         double hi_fraction) const;
+  // The bytes read_step(step, needs) reads from the chunk (the sections it needs, from the
+  // chunk's section table), for hv-render --dry-run.
+  uint64_t step_read_bytes(size_t step, const StepNeeds& needs) const;
   // Every block and variable of a step (gradients included), for hv-inspect and tests.
   StepProduct read_product(size_t step) const;
   // The decoded base chunk.

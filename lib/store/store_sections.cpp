@@ -117,6 +117,10 @@ ChunkBuilder encode_step_chunk(const StepProduct& step, const StepProduct& base,
   summary.put<uint64_t>(step.variables.empty() ? 0 : step.variables[0].patches.size());
   // Appended after the first layout, so that summaries without it still read (as zeros).
   for (const StepBlock& block : step.blocks) summary.put(block.warped);
+  // Appended later still: each variable's volume-weighted value histogram (percentile ranges).
+  summary.put<uint32_t>(kValueHistogramBins);
+  for (size_t v = 0; v < step.variables.size(); ++v)
+    summary.put_array(volume_histogram(step, v, kValueHistogramBins));
   builder.add(SectionKind::summary, kNoVariable, std::move(summary.bytes()), codec);
 
   ByteWriter positions;
@@ -263,6 +267,19 @@ StepSummary decode_summary(const ChunkFile& chunk, size_t variable_count, Sectio
   s.amr_patches = r.get<uint64_t>();
   if (!r.at_end())
     for (StepSummaryBlock& b : s.blocks) b.warped = r.get<WarpedCellStats>();
+  if (!r.at_end()) {
+    const auto bins = r.get<uint32_t>();
+    if (bins == 0 || bins > (1u << 16))
+      fail(ExitCode::corrupt_store, "{}: {} histogram bins", where, bins);
+    for (StepSummaryVariable& v : s.variables) {
+      v.histogram.lo = v.value_min;
+      v.histogram.hi = v.value_max;
+      v.histogram.weights = r.get_array<float>();
+      if (v.histogram.weights.size() != bins)
+        fail(ExitCode::corrupt_store, "{}: a histogram of {} bins where {} are declared", where,
+             v.histogram.weights.size(), bins);
+    }
+  }
   r.expect_end();
   return s;
 }

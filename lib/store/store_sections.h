@@ -11,6 +11,7 @@
 #include "store/chunk_io.h"
 #include "store/store_delta.h"
 #include "store/store_types.h"
+#include "store/value_histogram.h"
 
 namespace hv {
 
@@ -37,6 +38,7 @@ struct StepSummaryVariable {
   float value_max = 0.0f;
   bool has_gradients = false;
   uint64_t amr_samples = 0;
+  ValueHistogram histogram;  // over [value_min, value_max]; empty in older stores
 };
 
 struct StepSummary {
