@@ -88,6 +88,11 @@ endfunction()
 
 configure_file(cmake/version.h.in ${PROJECT_BINARY_DIR}/generated/hv_version.h @ONLY)
 
+# The example scenes and colour map presets (ParaView's JSON) beside the tools after
+# cmake --install: P/share/hv/configs, laid out as configs/ so the scenes find their maps.
+include(GNUInstallDirs)
+install(DIRECTORY configs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/hv/configs)
+
 add_subdirectory(kernels)
 add_subdirectory(lib)
 add_subdirectory(apps)

@@ -9,3 +9,7 @@ foreach(app hv-preprocess hv-render hv-inspect hv-synth)
   target_link_libraries(${app} PRIVATE ${_${app}_libs} hv_warnings)
   set_target_properties(${app} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 endforeach()
+
+# cmake --install build --prefix P: the tools into P/bin.
+include(GNUInstallDirs)
+install(TARGETS hv-preprocess hv-render hv-inspect hv-synth RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,9 +1,11 @@
 # Every tests/test_*.cpp is compiled into one Catch2 runner (one Catch main, built once);
-# CTest lists each TEST_CASE separately. GPU tests are tagged [cuda] and skip without a GPU.
+# CTest lists each TEST_CASE separately. GPU tests are tagged [cuda] and skip without a GPU; a
+# test that skips (tests/skip.h) exits 77, which CTest reports as skipped.
 include(Catch)
 file(GLOB _test_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_library(hv_catch_main OBJECT catch_main.cpp)
 target_link_libraries(hv_catch_main PUBLIC Catch2::Catch2)
+set(HV_SKIP_RETURN_CODE 77)  # tests/skip.h
 add_executable(hv_tests ${_test_srcs} $<TARGET_OBJECTS:hv_catch_main>)
 target_link_libraries(hv_tests PRIVATE hv_render hv_synth hv_inspect Catch2::Catch2 hv_warnings)
 target_compile_definitions(hv_tests PRIVATE
@@ -19,11 +21,12 @@ endif()
 add_dependencies(hv_tests hv-preprocess hv-render hv-inspect hv-synth)
 catch_discover_tests(hv_tests
   WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
-  PROPERTIES ENVIRONMENT "HV_BIN_DIR=${PROJECT_BINARY_DIR}/bin")
+  PROPERTIES ENVIRONMENT "HV_BIN_DIR=${PROJECT_BINARY_DIR}/bin"
+             SKIP_RETURN_CODE ${HV_SKIP_RETURN_CODE})
 
 # [cuda] tests: a runner of their own that links only what the GPU path needs (no VTK, no
 # OpenImageIO at run time), so it runs on a GPU machine without the Debian packages. Without a
-# GPU each test says so and passes; scripts/gpu-check runs them on a GPU machine.
+# GPU each test says so and is skipped; scripts/gpu-check runs them on a GPU machine.
 if(HV_HAVE_CUDA)
   file(GLOB _cuda_test_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cuda/*.cpp
        ${CMAKE_CURRENT_SOURCE_DIR}/cuda/*.cu)
@@ -34,7 +37,8 @@ if(HV_HAVE_CUDA)
   target_link_options(hv_cuda_tests PRIVATE -Wl,--no-as-needed $<TARGET_FILE:fmt::fmt> -Wl,--as-needed)
   target_compile_options(hv_cuda_tests PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:--extended-lambda>)
   set_target_properties(hv_cuda_tests PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
-  catch_discover_tests(hv_cuda_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR} TEST_PREFIX "cuda: ")
+  catch_discover_tests(hv_cuda_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR} TEST_PREFIX "cuda: "
+    PROPERTIES SKIP_RETURN_CODE ${HV_SKIP_RETURN_CODE})
 endif()
 
 # The import tests write their fixtures with VTK's own writers and the CGNS library; the

@@ -4,6 +4,7 @@
 
 #include <catch2/catch.hpp>
 
+#include "skip.h"
 #include "tool_run.h"
 
 using hv::test::run_tool;
@@ -26,7 +27,8 @@ TEST_CASE("every tool answers --help, --version and usage errors", "[apps]") {
 
 TEST_CASE("hv-render --device cuda without a GPU is a clear runtime error", "[apps][cuda]") {
   // On a GPU machine this case has nothing to check: the [cuda] runner covers the backend.
-  if (std::system("nvidia-smi -L > /dev/null 2>&1") == 0) return;
+  if (std::system("nvidia-smi -L > /dev/null 2>&1") == 0)
+    return hv::test::skip("a GPU is here; the [cuda] runner covers the backend");
   const ToolRun run =
       run_tool("hv-render", "no-such-store.hvs -o /tmp/hv_no_frames/f.%04d.png --device cuda");
   CHECK(run.code != 0);

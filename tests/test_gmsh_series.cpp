@@ -138,7 +138,7 @@ TEST_CASE("a GMSH series with warped cells preprocesses, inspects and renders", 
     const ToolRun render =
         run_tool("hv-render", store + " --scene " + (dir / "shot.toml").string() + " -o '" +
                                   (dir / (std::string(method) + ".%04d.exr")).string() +
-                                  "' --frames 0-1:1 --method " + method + " --stats " +
+                                  "' --steps 0-1:1 --method " + method + " --stats " +
                                   stats_file.string() + " -q");
     INFO(render.output);
     REQUIRE(render.code == 0);

@@ -51,7 +51,7 @@ void preprocess_and_render(const std::string& dir, const std::string& name,
   REQUIRE(pre.code == 0);
   const test::ToolRun render =
       test::run_tool("hv-render", store + " --scene " + scene + " -o " + dir + "/" + name +
-                                      "/f.%02d.exr --frames 0-" + std::to_string(frames - 1) +
+                                      "/f.%02d.exr --steps 0-" + std::to_string(frames - 1) +
                                       " --progress never");
   INFO(render.output);
   REQUIRE(render.code == 0);

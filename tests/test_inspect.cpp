@@ -194,17 +194,35 @@ TEST_CASE("a slice of a linear field has the expected pixels", "[inspect]") {
       CHECK(image.values[size_t(y) * image.field_width + x] == Approx(linear(p)).margin(1e-4));
     }
   }
+  // The colour range is the slice's 0.5-99.5 percentiles. A field linear in x and y is spread
+  // like a sum of two uniform values, whose 0.5% tails end 5% of its span in from either end.
+  CHECK(image.data_min < image.value_min);
+  CHECK(image.value_max < image.data_max);
+  CHECK(image.value_max - image.value_min > 0.85f * (image.data_max - image.data_min));
   // Colour of an interior pixel (away from the patch outline), and of the bar's top row.
   const int x = 10, y = 20;
   const float v = image.values[size_t(y) * image.field_width + x];
   uint8_t rgb[3];
-  slice_color((v - step.value_min) / (step.value_max - step.value_min), rgb);
+  slice_color((v - image.value_min) / (image.value_max - image.value_min), rgb);
   const uint8_t* px = &image.rgba[(size_t(y) * image.width + x) * 4];
   CHECK(int(px[0]) == int(rgb[0]));
   CHECK(int(px[1]) == int(rgb[1]));
   CHECK(int(px[2]) == int(rgb[2]));
-  slice_color(1.0f - 0.5f / float(image.height), rgb);
-  CHECK(int(image.rgba[(size_t(image.width) - 1) * 4]) == int(rgb[0]));
+  const int bar_x = image.field_width + 8 + 12, bar_y = std::min(12, image.height / 4);
+  const int bar_height = image.height - 2 * bar_y;
+  const int top_index = std::min(255, int((1.0f - 0.5f / float(bar_height)) * 256.0f));
+  slice_color(float(top_index) / 255.0f, rgb);
+  CHECK(int(image.rgba[(size_t(bar_y) * image.width + bar_x) * 4]) == int(rgb[0]));
+  // The bar's numbers are drawn right of it (where a font is installed).
+  size_t label_pixels = 0;
+  for (int yy = 0; yy < image.height; ++yy)
+    for (int xx = image.field_width + 8 + 24 + 9; xx < image.width; ++xx)  // past the ticks
+      label_pixels += image.rgba[(size_t(yy) * image.width + xx) * 4] != 40 ? 1 : 0;
+  CHECK(label_pixels > 10);
+  // A range asked for is the bar's.
+  const SliceImage ranged = render_slice(step, plane, 64, std::make_pair(-1.0f, 9.0f));
+  CHECK(ranged.value_min == -1.0f);
+  CHECK(ranged.value_max == 9.0f);
 
   CHECK_THROWS_AS(parse_slice_plane("w=1"), Error);
   CHECK_THROWS_AS(parse_slice_plane("x=abc"), Error);
@@ -218,7 +236,19 @@ TEST_CASE("a slice of a linear field has the expected pixels", "[inspect]") {
       inspect(store + " --slice z=0.5 --width 100 -o " + dir.str("s.png") + " --json");
   REQUIRE(run.code == 0);
   const LoadedImage png = read_image(dir.str("s.png"));
-  CHECK(png.width == 100 + 32);
+  CHECK(png.width == 100 + 8 + 24 + 72);  // the field, the bar and its numbers
   CHECK(png.height > 0);
   CHECK(inspect(store + " --slice z=0.5").code == 2);
+  const ToolRun ranged_run = inspect(store + " --slice z=0.5 --range 0,2 --field density -o " +
+                                     dir.str("r.png") + " --json");
+  INFO(ranged_run.output);
+  REQUIRE(ranged_run.code == 0);
+  const nlohmann::json report = nlohmann::json::parse(ranged_run.output);
+  CHECK(report["slice"]["field"] == "density");
+  CHECK(report["slice"]["value_max"] == 2.0);
+  const ToolRun bad_field = inspect(store + " --slice z=0.5 --field densty -o " + dir.str("b.png"));
+  CHECK(bad_field.code == 2);
+  CHECK_THAT(bad_field.output, Catch::Contains("--field densty: not in the store (did you mean "
+                                               "density?)"));
+  CHECK(inspect(store + " --range 0,1").code == 2);  // only with --slice
 }

@@ -81,6 +81,7 @@ FrameLoopOptions options_for(const fs::path& dir, std::vector<int64_t> schedule)
   options.domain.extend(Vec3f{-1, -1, -1});
   options.domain.extend(Vec3f{1, 1, 1});
   options.field = std::string("p");
+  options.data_range = ScalarRange{0.0f, 1.0f};  // step 0's (make_step)
   options.progress = "never";
   return options;
 }
@@ -141,13 +142,14 @@ TEST_CASE("the frame loop writes numbered frames with their step, time and camer
   DirectStepSource source = counting_source(loads);
   RecordingRenderer renderer;
   // Steps 2, 2, 3: a repeated step is read once and handed to the renderer once.
-  const FrameLoopOptions options = options_for(dir, {2, 2, 3});
+  FrameLoopOptions options = options_for(dir, {2, 2, 3});
+  options.data_range = ScalarRange{2.0f, 5.0f};
   const FrameLoopResult result = run_frame_loop(scene, options, source, renderer);
   CHECK(result.exit_code() == ExitCode::ok);
   CHECK(result.rendered == 3);
   CHECK(loads == std::map<int64_t, int>{{2, 1}, {3, 1}});
   CHECK(renderer.set_steps == std::vector<int64_t>{2, 3});
-  // The automatic range comes from the first step ([2, 5]) and is held for step 3 ([3, 7]).
+  // The automatic range (the store's, given) is held for every step, step 3's [3, 7] too.
   REQUIRE(renderer.ranges.size() == 3);
   for (const ScalarRange& r : renderer.ranges) {
     CHECK(r.lo == 2.0f);
@@ -323,7 +325,7 @@ TEST_CASE("hv-render renders a store's steps to numbered EXR and PNG frames", "[
   }
   const std::string common = store + " --scene " + (dir / "shot.toml").string() + " -o " +
                              (dir / "frames" / "f.%04d.exr").string() + " --png --progress never";
-  const ToolRun run = run_render(common + " --frames 2,0 --stats " + (dir / "stats.json").string());
+  const ToolRun run = run_render(common + " --steps 2,0 --stats " + (dir / "stats.json").string());
   INFO(run.output);
   REQUIRE(run.code == 0);
   // Steps 2, 0, then clamped on 0: frames 0..3 show steps 2, 0, 0, 0.
@@ -353,7 +355,7 @@ TEST_CASE("hv-render renders a store's steps to numbered EXR and PNG frames", "[
 
   // Again without --force: every frame is kept.
   const ToolRun again =
-      run_render(common + " --frames 2,0 --stats " + (dir / "again.json").string());
+      run_render(common + " --steps 2,0 --stats " + (dir / "again.json").string());
   CHECK(again.code == 0);
   CHECK(read_json(dir / "again.json")["totals"]["skipped"] == 4);
 }
@@ -372,7 +374,7 @@ TEST_CASE("hv-render: a damaged step fails its frames only (exit 5, listed in th
     f.write(junk, sizeof junk);
   }
   const ToolRun run =
-      run_render(store + " --size 16x12 --frames 0-2 --progress never -o " +
+      run_render(store + " --size 16x12 --steps 0-2 --progress never -o " +
                  (dir / "f.%02d.png").string() + " --stats " + (dir / "stats.json").string());
   INFO(run.output);
   CHECK(run.code == 5);
@@ -392,9 +394,12 @@ TEST_CASE("hv-render usage errors exit 2 and name what is wrong", "[render_app]"
   test::write_fixture_store(store, 2, Codec::none);
   const std::string out = " -o " + (dir / "f.%04d.exr").string() + " --progress never";
   using Catch::Contains;
-  ToolRun r = run_render(store + out + " --frames 0-5");
+  ToolRun r = run_render(store + out + " --steps 0-5");
   CHECK(r.code == 2);
-  CHECK_THAT(r.output, Contains("--frames 0-5: step 2 is not in the store (steps 0-1)"));
+  CHECK_THAT(r.output, Contains("--steps 0-5: step 2 is not in the store (steps 0-1)"));
+  r = run_render(store + out + " --frames 0-5");
+  CHECK(r.code == 2);
+  CHECK_THAT(r.output, Contains("--frames 0-5: the movie has frames 0-1 (2 frames)"));
   r = run_render(store + out + " --field vorticity");
   CHECK(r.code == 2);
   CHECK_THAT(r.output,
@@ -415,7 +420,7 @@ TEST_CASE("hv-render usage errors exit 2 and name what is wrong", "[render_app]"
   r = run_render(store + out + " --size 0x4");
   CHECK(r.code == 2);
   r = run_render((dir / "missing.hvs").string() + out);
-  CHECK(r.code != 0);
-  CHECK_THAT(r.output, Contains("missing.hvs"));
+  CHECK(r.code == 2);
+  CHECK_THAT(r.output, Contains("missing.hvs: no such store"));
   CHECK_FALSE(fs::exists(dir / "f.0000.exr"));
 }

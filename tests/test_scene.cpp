@@ -71,12 +71,33 @@ TEST_CASE("an empty scene has the documented defaults", "[scene]") {
   CHECK(s.tf_min == 2.0f);
   CHECK(s.tf_max == 6.0f);
   REQUIRE(s.transfer_function.size() == 1024);
-  CHECK(s.transfer_function.front().w == 0.0f);  // the opacity ramp starts transparent
-  // Opacity 1 at the top is clamped to a finite extinction over 1% of the diagonal.
+  // The default ramp hides the lowest quarter and reaches opacity 0.5 at the top, over 1% of
+  // the diagonal.
+  CHECK(scene.transfer_function.default_opacity);
+  CHECK(s.transfer_function.front().w == 0.0f);
+  CHECK(s.transfer_function[200].w == 0.0f);  // below a quarter of the range
+  CHECK(s.transfer_function[300].w > 0.0f);
   const float unit = 0.01f * length(Vec3f{2, 2, 2});
   CHECK(scene.unit_distance(unit_box()) == Approx(unit));
-  CHECK(std::isfinite(s.transfer_function.back().w));
-  CHECK(s.transfer_function.back().w == Approx(-std::log(1e-5f) / unit).epsilon(1e-3));
+  CHECK(s.transfer_function.back().w == Approx(-std::log(0.5f) / unit).epsilon(1e-3));
+}
+
+TEST_CASE("the default opacity hides where the field mostly lies", "[scene]") {
+  TransferFunction tf = TransferFunction::cool_to_warm();
+  // Most values low (vorticity: a calm free stream): the ramp rises, hiding the low end.
+  CHECK(orient_default_opacity(tf, {0.0f, 10.0f}, 1.0f));
+  CHECK(tf.opacity.front().opacity == 0.0f);
+  CHECK(tf.opacity.back().opacity == kDefaultOpacity);
+  // Most values high (pressure: the free stream is its highest): the ramp falls.
+  CHECK_FALSE(orient_default_opacity(tf, {-18.0f, 0.5f}, 0.45f));
+  CHECK(tf.opacity.front().opacity == kDefaultOpacity);
+  CHECK(tf.opacity.back().opacity == 0.0f);
+  // A scene's own opacity is left alone.
+  const Scene own = parse_scene("[transfer_function]\nopacity = [[0, 1], [1, 1]]\n", "o.toml");
+  TransferFunction kept = own.transfer_function;
+  CHECK_FALSE(kept.default_opacity);
+  orient_default_opacity(kept, {0.0f, 1.0f}, 0.9f);
+  CHECK(kept.opacity.front().opacity == 1.0f);
 }
 
 TEST_CASE("every scene key is read", "[scene]") {
@@ -328,7 +349,9 @@ TEST_CASE("load_scene resolves colour maps beside the scene and names a missing 
   const Scene s = load_scene((dir / "shot.toml").string());
   CHECK(s.transfer_function.colors.space == ColorSpace::diverging);
   CHECK(s.transfer_function.colors.colors.size() == 3);
-  CHECK(s.transfer_function.opacity.size() == 2);  // no opacity in the preset: the default ramp
+  // No opacity in the preset: the default ramp.
+  CHECK(s.transfer_function.default_opacity);
+  CHECK(s.transfer_function.opacity.size() == default_opacity_ramp(true).size());
   const std::string missing = (dir / "absent.toml").string();
   CHECK_THROWS_WITH(load_scene(missing), Catch::Contains(missing));
 }

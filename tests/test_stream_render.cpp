@@ -74,6 +74,7 @@ FrameLoopOptions options_for(const fs::path& dir, std::vector<int64_t> schedule)
   options.domain.extend(Vec3f{-1, -1, -1});
   options.domain.extend(Vec3f{1, 1, 1});
   options.field = "pressure";
+  options.data_range = ScalarRange{0.0f, 1.0f};
   options.progress = "never";
   return options;
 }

@@ -79,9 +79,10 @@ TEST_CASE("hv-render streams through the cache and reports it per frame", "[stre
   CHECK(stats["frames"][0]["bytes_read"].get<uint64_t>() > 0);
   // The automatic colour range is the field's over every step of the store, not step 0's.
   CHECK_THAT(run.output, Catch::Contains("over every step of the store"));
-  const auto [lo, hi] = StoreReader::open(store).value_range(0);
-  CHECK(stats["range"][0].get<float>() == lo);
-  CHECK(stats["range"][1].get<float>() == hi);
+  const auto range = StoreReader::open(store).value_quantiles(0, 0.005, 0.995);
+  REQUIRE(range);
+  CHECK(stats["range"][0].get<float>() == range->first);
+  CHECK(stats["range"][1].get<float>() == range->second);
   CHECK(stats["frames"][3]["source"] == "L2");  // step 0 kept for its second use
   const double hidden = stats["totals"]["load_hidden_share"];
   CHECK(hidden >= 0.0);

@@ -1,10 +1,19 @@
-// hv-render: Volume-render frames from an hv store.
-//   hv-render run.hvs --scene shot.toml -o 'frames/f.%04d.exr' [--png] [--frames 0-263:2]
-//             [--method single|multi|reference] [--size 1024x1024] [--field NAME]
-//             [--stats stats.json] [--force] [--device cpu|cuda]
+// hv-render: Volume-render frames (and a movie) from an hv store.
+//   hv-render run.hvs --scene shot.toml -o 'frames/f.%04d.exr' [--png] [--steps 0-263:2]
+//             [--frames 0-99] [--set key=value ...] [--range lo,hi] [--movie out.mp4]
+//             [--dry-run] [--preview] [--method single|multi|reference] [--size 1024x1024]
+//             [--field NAME] [--stats stats.json] [--force] [--device cpu|cuda]
 //             [--host-cache 8GiB] [--gpu-cache 8GiB]
-// --frames lists the store steps shown, in order; output frame i shows the i-th (wrapping, or
-// clamped with the scene's animation.step_mode) and is numbered i (docs/scene.md).
+// The movie is the scene and --steps: output frame i shows the i-th listed step (wrapping, or
+// clamped with the scene's animation.step_mode) and is numbered i (docs/scene.md). --frames
+// picks the output frames rendered now, so that pieces of one movie rendered apart (a job
+// array) give the frames a single run would.
+#include <unistd.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -15,31 +24,24 @@
 #include "core/cli.h"
 #include "core/error.h"
 #include "core/parse.h"
-#include "store/store_reader.h"
+#include "render/auto_framing.h"
 #include "render/cached_step_source.h"
 #include "render/frame_loop.h"
+#include "render/frame_plan.h"
+#include "render/movie.h"
 #include "render/scene.h"
+#include "render_command.h"
+#include "store/manifest.h"
+#include "store/store_reader.h"
 #include "stream/cuda_device_level.h"
 #include "stream/store_loader.h"
 
 namespace {
 
-struct RenderOptions {
-  std::string store;
-  std::string scene;
-  std::string output;
-  bool png = false;
-  std::string frames;
-  std::string method;
-  std::string size;
-  std::string field;
-  std::string stats;
-  bool force = false;
-  std::string device = "cpu";
-  hv::GpuOptions gpu;
-  std::string host_cache;
-  std::string gpu_cache;
-};
+namespace fs = std::filesystem;
+
+constexpr double kRangeLow = 0.005, kRangeHigh = 0.995;  // the automatic range's percentiles
+constexpr int kPreviewDivisor = 4;                       // --preview: a quarter of each side
 
 uint64_t cache_capacity(const std::string& text, const char* flag) {
   if (text.empty()) return 0;  // from the free memory
@@ -54,12 +56,89 @@ std::string known_variables(const hv::Manifest& manifest) {
   return list.empty() ? "none" : list;
 }
 
-int render(const RenderOptions& opt, const hv::CommonOptions& common) {
+// "--range 0,40": two numbers, the first below the second.
+hv::ScalarRange parse_range(const std::string& text) {
+  const size_t comma = text.find(',');
+  char* end = nullptr;
+  hv::ScalarRange range;
+  bool ok = comma != std::string::npos;
+  if (ok) {
+    const std::string lo = text.substr(0, comma), hi = text.substr(comma + 1);
+    range.lo = std::strtof(lo.c_str(), &end);
+    ok = end != lo.c_str() && *end == '\0';
+    range.hi = std::strtof(hi.c_str(), &end);
+    ok = ok && end != hi.c_str() && *end == '\0';
+  }
+  if (!ok || !std::isfinite(range.lo) || !std::isfinite(range.hi))
+    hv::fail(hv::ExitCode::usage, "--range {}: expected LO,HI (e.g. --range 0,40)", text);
+  if (!(range.hi > range.lo))
+    hv::fail(hv::ExitCode::usage, "--range {}: {} is not below {}", text, range.lo, range.hi);
+  return range;
+}
+
+// "frames/f.%04d.exr" -> "frames/f.%04d.preview.exr": previews never replace the real frames.
+std::string preview_path(const std::string& path) {
+  const fs::path p(path);
+  return (p.parent_path() / (p.stem().string() + ".preview" + p.extension().string())).string();
+}
+
+// A quarter of each side (at least 16 pixels), half the AMR samples, and the fast multi-pass
+// method in place of the reference integrator.
+void make_preview(hv::Scene& scene) {
+  scene.width = std::max(16, scene.width / kPreviewDivisor);
+  scene.height = std::max(16, scene.height / kPreviewDivisor);
+  scene.fine_samples_per_voxel *= 0.5f;
+  scene.coarse_samples_per_voxel *= 0.5f;
+  if (scene.method == hv::Method::reference) scene.method = hv::Method::multi_pass;
+  if (scene.annotations.font_size > 0)
+    scene.annotations.font_size = std::max(8, scene.annotations.font_size / kPreviewDivisor);
+}
+
+// The output folder exists and takes files, or the message says which folder and why.
+void prepare_output_folder(const std::string& pattern) {
+  const fs::path dir = fs::path(pattern).parent_path();
+  const std::string shown = dir.empty() ? std::string(".") : dir.string();
+  std::error_code ec;
+  if (!dir.empty() && !fs::is_directory(dir, ec)) {
+    fs::create_directories(dir, ec);
+    if (ec)
+      hv::fail(hv::ExitCode::usage, "-o {}: cannot create the output folder {}: {}", pattern,
+               shown, ec.message());
+  }
+  if (::access(shown.c_str(), W_OK) != 0)
+    hv::fail(hv::ExitCode::usage, "-o {}: the output folder {} is not writable: {}", pattern,
+             shown, std::strerror(errno));
+}
+
+// The transfer function's automatic range: the 0.5 and 99.5 percentiles of the field's values
+// over every step (one peak cannot flatten it), or the store's min and max before histograms.
+hv::ScalarRange automatic_range(const hv::StoreReader& reader, size_t variable,
+                                const std::string& field) {
+  if (const auto q = reader.value_quantiles(variable, kRangeLow, kRangeHigh)) {
+    spdlog::info("transfer function range [{}, {}]: the 0.5-99.5 percentiles of {} over every "
+                 "step of the store (--range or transfer_function.range to choose one)",
+                 q->first, q->second, field);
+    return {q->first, q->second};
+  }
+  const auto [lo, hi] = reader.value_range(variable);
+  spdlog::info("transfer function range [{}, {}]: min and max of {} over every step (the store "
+               "predates value histograms; hv-preprocess --force writes them, for percentiles)",
+               lo, hi, field);
+  return {lo, hi};
+}
+
+std::string renderer_identity(const hv::RenderCommand& opt) {
+  if (opt.device != "cuda") return "cpu";
+  return "cuda amr_storage=" + opt.gpu.amr_storage + " launch=" + opt.gpu.multi_pass_launch;
+}
+
+int render(hv::RenderCommand& opt, const hv::CommonOptions& common) {
   if (opt.store.empty())
     hv::fail(hv::ExitCode::usage, "a store directory is required (hv-render run.hvs ...)");
   if (opt.output.empty())
     hv::fail(hv::ExitCode::usage, "-o/--output is required (e.g. -o 'frames/f.%04d.exr')");
-  hv::Scene scene = opt.scene.empty() ? hv::Scene{} : hv::load_scene(opt.scene);
+  hv::Scene scene = opt.scene.empty() ? hv::parse_scene("", "<defaults>", ".", opt.sets)
+                                      : hv::load_scene(opt.scene, opt.sets);
   if (!opt.method.empty()) scene.method = hv::parse_method(opt.method, "--method");
   if (!opt.size.empty()) {
     const hv::ImageSize size = hv::parse_image_size(opt.size);
@@ -67,7 +146,32 @@ int render(const RenderOptions& opt, const hv::CommonOptions& common) {
     scene.height = size.height;
   }
   if (!opt.field.empty()) scene.field = opt.field;
+  if (!opt.range.empty()) scene.transfer_function.range = parse_range(opt.range);
+  if (opt.preview) {
+    make_preview(scene);
+    opt.output = preview_path(opt.output);
+    if (!opt.movie.empty()) opt.movie = preview_path(opt.movie);
+  }
   hv::check_frame_pattern(opt.output);
+  hv::MovieJob movie;
+  if (!opt.movie.empty()) {
+    movie.ffmpeg = hv::find_program("ffmpeg");
+    if (movie.ffmpeg.empty())
+      hv::fail(hv::ExitCode::runtime,
+               "--movie {}: ffmpeg is not on PATH (install it, e.g. apt-get install ffmpeg, or "
+               "leave out --movie and make the movie from the PNG frames later)",
+               opt.movie);
+    const bool png_pattern = fs::path(opt.output).extension() == ".png";
+    if (!png_pattern && !opt.png) {
+      opt.png = true;
+      spdlog::info("--movie: writing a PNG beside each EXR for ffmpeg (as --png)");
+    }
+    movie.frame_pattern =
+        png_pattern ? opt.output : fs::path(opt.output).replace_extension(".png").string();
+    movie.frame_rate = scene.frame_rate;
+    movie.output = opt.movie;
+    hv::check_movie_job(movie);
+  }
   // The backend first, so that a machine without a GPU says so before any work is done.
   std::unique_ptr<hv::FrameRenderer> renderer =
       opt.device == "cuda" ? hv::make_cuda_frame_renderer(opt.gpu) : hv::make_cpu_frame_renderer();
@@ -81,26 +185,28 @@ int render(const RenderOptions& opt, const hv::CommonOptions& common) {
     hv::fail(hv::ExitCode::usage, "{}: field \"{}\" is not in the store (it has {})",
              !opt.field.empty() ? std::string("--field") : scene.source, field,
              known_variables(manifest));
+  const size_t variable = static_cast<size_t>(manifest.variable_index(field));
 
   // Shading needs the stored gradients; a store made without them says so in its settings.
   if (scene.lighting.enabled && !manifest.settings.value("gradients", true))
     hv::fail(hv::ExitCode::usage,
              "{}: the store has no gradients (hv-preprocess --no-gradients), which shading needs; "
-             "turn it off in the scene ([lighting] enabled = false)",
+             "turn it off in the scene ([lighting] enabled = false, or --set lighting.enabled=false)",
              opt.store);
 
-  std::vector<int64_t> steps;
   const int64_t step_count = static_cast<int64_t>(reader.step_count());
   if (step_count == 0)
     hv::fail(hv::ExitCode::invalid_input, "{}: the store has no steps", opt.store);
-  if (opt.frames.empty()) {
+  std::vector<int64_t> steps;
+  if (opt.steps.empty()) {
     for (int64_t s = 0; s < step_count; ++s) steps.push_back(s);
   } else {
-    steps = hv::parse_index_list(opt.frames);
+    // A list of steps is a sequence: "0,0,0" shows step 0 three times.
+    steps = hv::parse_index_list(opt.steps, hv::Repeats::keep, "--steps");
     for (int64_t s : steps)
       if (s < 0 || s >= step_count)
-        hv::fail(hv::ExitCode::usage, "--frames {}: step {} is not in the store (steps 0-{})",
-                 opt.frames, s, step_count - 1);
+        hv::fail(hv::ExitCode::usage, "--steps {}: step {} is not in the store (steps 0-{})",
+                 opt.steps, s, step_count - 1);
   }
 
   hv::FrameLoopOptions loop;
@@ -108,21 +214,58 @@ int render(const RenderOptions& opt, const hv::CommonOptions& common) {
   loop.png = opt.png;
   loop.force = opt.force;
   loop.schedule = hv::make_schedule(steps, scene.frame_count, scene.step_mode);
-  for (const auto& s : manifest.steps) loop.step_times.push_back(s.time);
+  const int64_t frame_count = static_cast<int64_t>(loop.schedule.size());
+  loop.frames = opt.frames.empty() ? hv::FrameRange::all(frame_count)
+                                   : hv::parse_frame_range(opt.frames, frame_count);
+  for (const auto& s : manifest.steps) {
+    loop.step_times.push_back(s.time);
+    loop.step_data.push_back(hv::checksum_hex(s.chunk.checksum));
+  }
+  loop.store_identity = hv::checksum_hex(manifest.fingerprint) + "/" +
+                        hv::checksum_hex(manifest.base.checksum);
+  loop.renderer = renderer_identity(opt);
   loop.domain = manifest.domain;
   loop.field = field;
-  if (!scene.transfer_function.range) {
-    const auto [lo, hi] = reader.value_range(size_t(manifest.variable_index(field)));
-    loop.data_range = hv::ScalarRange{lo, hi};
-  }
+  if (!scene.transfer_function.range)
+    loop.data_range = automatic_range(reader, variable, field);
   loop.progress = common.progress;
+  // The default opacity hides the part of the range where the field mostly lies (its free
+  // stream), from the median of every value of the store.
+  if (scene.transfer_function.default_opacity && !scene.transfer_function.data_units) {
+    const hv::ScalarRange range = hv::resolve_range(
+        scene.transfer_function, loop.data_range.value_or(hv::ScalarRange{0.0f, 1.0f}));
+    const auto median = reader.value_quantiles(variable, 0.5, 0.5);
+    const bool rising =
+        hv::orient_default_opacity(scene.transfer_function, range,
+                                   median ? median->first : range.lo);
+    spdlog::info("opacity: the default ramp, hiding the {} quarter of the range{}",
+                 rising ? "lowest" : "highest",
+                 median ? fmt::format(" (where most of {}'s values lie; median {})", field,
+                                      median->first)
+                        : std::string(" (the store predates value histograms)"));
+  }
 
-  const std::filesystem::path out_dir = std::filesystem::path(opt.output).parent_path();
-  if (!out_dir.empty()) std::filesystem::create_directories(out_dir);
+  // The automatic camera frames what the movie's first step shows (or its near-body blocks):
+  // one step, the same for every piece of the movie.
+  if (!scene.camera.position && scene.framing != hv::Framing::domain) {
+    const hv::HostStep first =
+        reader.read_step(static_cast<size_t>(loop.schedule.front()), {field, false, false});
+    const hv::ScalarRange range = hv::resolve_range(
+        scene.transfer_function, loop.data_range.value_or(hv::ScalarRange{0.0f, 1.0f}));
+    loop.framing = hv::framing_box(scene.framing, first.view(),
+                                   scene.render_settings(range, loop.domain), loop.domain);
+    spdlog::info("camera framed on {} at step {}: [{}, {}, {}] to [{}, {}, {}]",
+                 hv::framing_name(scene.framing), loop.schedule.front(), loop.framing->lo.x,
+                 loop.framing->lo.y, loop.framing->lo.z, loop.framing->hi.x, loop.framing->hi.y,
+                 loop.framing->hi.z);
+  }
 
   // A scene models no more than it needs (DESIGN.md decision 10): one variable, gradients
   // only for shading, KD stage 2 only for the single-pass method.
   const hv::StepNeeds needs{field, scene.lighting.enabled, scene.method == hv::Method::single_pass};
+  if (opt.dry_run) return hv::print_dry_run(scene, loop, reader, needs, *renderer);
+
+  prepare_output_folder(opt.output);
   // Steps come through the cache hierarchy (lib/stream): its thread reads the next frames'
   // steps while this one renders and, with the CUDA backend, uploads them on its own stream
   // into the GPU level (L1), whose copies the kernels read.
@@ -140,27 +283,28 @@ int render(const RenderOptions& opt, const hv::CommonOptions& common) {
     spdlog::warn("--gpu-cache has no effect with --device {}", opt.device);
   hv::CachedStepSource source(hv::make_store_loader(reader, needs), step_count, cache);
 
-  spdlog::info("{}: {} frames of {} ({} steps listed, {}), {}x{}, method {}, field {}", opt.store,
-               loop.schedule.size(), scene.source, steps.size(),
-               hv::step_mode_name(scene.step_mode), scene.width, scene.height,
-               hv::method_option_name(scene.method), field);
+  spdlog::info("{}: frames {} of a movie of {} ({}; {} steps listed, {}), {}x{}{}, method {}, "
+               "field {}",
+               opt.store, hv::format_frame_range(*loop.frames), frame_count, scene.source,
+               steps.size(), hv::step_mode_name(scene.step_mode), scene.width, scene.height,
+               opt.preview ? " (preview)" : "", hv::method_option_name(scene.method), field);
   const hv::FrameLoopResult result = hv::run_frame_loop(scene, loop, source, *renderer);
   if (!opt.stats.empty()) hv::write_frame_stats(opt.stats, scene, loop, result, opt.store);
   spdlog::info("{} rendered, {} kept, {} failed in {:.2f} s", result.rendered, result.skipped,
                result.failed, result.total_s);
   if (const hv::StepCache* steps_cache = source.cache()) {
     const hv::CacheCounters counters = steps_cache->counters();
-    spdlog::info("cache: host {} (peak {}), {} reads, {} evictions",
+    spdlog::info("cache: host memory limit {}, most used {}; {} steps read, {} evicted",
                  hv::format_bytes(steps_cache->host_capacity()),
                  hv::format_bytes(counters.peak_host_bytes), counters.loads,
                  counters.host_evictions);
     if (steps_cache->uses_device()) {
       spdlog::info(
-          "cache: GPU {} (peak {}), {} uploads, {} evictions{}",
+          "cache: GPU memory limit {}, most used {}; {} steps uploaded, {} evicted{}",
           hv::format_bytes(steps_cache->device_capacity()),
           hv::format_bytes(counters.peak_device_bytes), counters.uploads, counters.device_evictions,
           counters.device_shrinks > 0
-              ? fmt::format(", shrunk {} times after out-of-memory", counters.device_shrinks)
+              ? fmt::format(", limit lowered {} times after out-of-memory", counters.device_shrinks)
               : std::string());
     }
   }
@@ -188,16 +332,17 @@ int render(const RenderOptions& opt, const hv::CommonOptions& common) {
         hv::fail(code, "no frame could be rendered; frame {} (step {}): {}", f.frame, f.step,
                  f.error);
   }
+  if (!opt.movie.empty()) return hv::finish_movie(movie, frame_count);
   return 0;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Volume-render frames from an hv store", "hv-render"};
+  CLI::App app{"Volume-render frames (and a movie) from an hv store", "hv-render"};
   hv::CommonOptions common;
   hv::add_common_options(app, common);
-  RenderOptions opt;
+  hv::RenderCommand opt;
   // Store and output are checked in render(), not by CLI11, so that an unknown flag is the
   // error reported for `hv-render --no-such-flag`.
   app.add_option("store", opt.store, "The store directory (run.hvs) made by hv-preprocess");
@@ -205,15 +350,34 @@ int main(int argc, char** argv) {
   app.add_option("-o,--output", opt.output,
                  "Frame file pattern with one integer conversion: frames/f.%04d.exr or .png");
   app.add_flag("--png", opt.png, "With an .exr pattern, also write an sRGB PNG beside each EXR");
+  app.add_option("--steps", opt.steps,
+                 "Store steps the movie shows, in order (0-263:2, 1,4,9, 0,0,0); default all. "
+                 "Output frame i shows the i-th (see animation.frames, step_mode)");
   app.add_option("--frames", opt.frames,
-                 "Store steps to show, in order (0-263:2, 1,4,9); default all. Output frame i "
-                 "shows the i-th and is numbered i");
+                 "Output frames to render now: A-B, A or A- (default: the whole movie); pieces "
+                 "rendered apart match one whole run");
+  app.add_option("--set", opt.sets,
+                 "Override a scene key: --set image.size=[1024,576] --set "
+                 "transfer_function.colormap_name=Viridis (TOML values; repeat it)")
+      ->expected(1)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  app.add_option("--range", opt.range,
+                 "Transfer function range LO,HI (default: 0.5-99.5 percentiles over the store)");
+  app.add_option("--movie", opt.movie,
+                 "After the frames, make this movie with ffmpeg (out.mp4) at the scene's frame "
+                 "rate");
+  app.add_flag("--dry-run", opt.dry_run,
+               "Print the resolved scene, the frame-to-step schedule, what would be kept or "
+               "rendered, the bytes read and an estimated time; render nothing");
+  app.add_flag("--preview", opt.preview,
+               "A quarter of the size, half the samples, into f.NNNN.preview.png (quick look)");
   app.add_option("--method", opt.method, "single, multi or reference (overrides the scene)")
       ->check(CLI::IsMember({"single", "multi", "reference"}));
   app.add_option("--size", opt.size, "Image size WxH (overrides the scene), e.g. 1024x1024");
   app.add_option("--field", opt.field, "Variable to render (overrides the scene)");
   app.add_option("--stats", opt.stats, "Write per-frame times, steps and bytes read as JSON");
-  app.add_flag("--force", opt.force, "Overwrite existing frames (default: keep them)");
+  app.add_flag("--force", opt.force, "Render every frame again (default: keep frames whose "
+                                     "digest shows the same settings)");
   app.add_option("--device", opt.device, "cpu, or cuda when built with the CUDA backend")
       ->check(CLI::IsMember({"cpu", "cuda"}));
   app.add_option("--amr-storage", opt.gpu.amr_storage,

@@ -44,6 +44,22 @@ void write_with_oiio(const std::string& path, const char* format, const OIIO::Im
   temp.commit();
 }
 
+void add_text(OIIO::ImageSpec& spec, const ImageText& text) {
+  for (const auto& [key, value] : text) spec.attribute(key, value);
+}
+
+// The string attributes of a spec whose names start with "hv:" (our own; a file's other
+// attributes are the writer's business).
+ImageText text_of(const OIIO::ImageSpec& spec) {
+  ImageText text;
+  for (const OIIO::ParamValue& p : spec.extra_attribs) {
+    const std::string name = p.name().string();
+    if (name.rfind("hv:", 0) == 0 && p.type() == OIIO::TypeDesc::STRING)
+      text[name] = std::string(p.get_string());
+  }
+  return text;
+}
+
 uint8_t quantize(float v) {
   const float c = clamp_to(v, 0.0f, 1.0f);
   return static_cast<uint8_t>(std::lround(c * 255.0f));
@@ -88,6 +104,7 @@ void write_exr(const std::string& path, int width, int height,
     spec.attribute("hv:step", static_cast<int>(metadata.step));
     spec.attribute("hv:time", OIIO::TypeDesc::DOUBLE, &metadata.time);
   }
+  add_text(spec, metadata.text);
   if (metadata.has_camera) {
     spec.attribute("worldToCamera", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, OIIO::TypeDesc::MATRIX44),
                    metadata.world_to_camera.data());
@@ -123,14 +140,14 @@ std::vector<uint8_t> to_srgb8_straight(std::span<const float> rgba) {
 }
 
 void write_png(const std::string& path, int width, int height,
-               std::span<const float> rgba_premultiplied_linear) {
+               std::span<const float> rgba_premultiplied_linear, const ImageText& text) {
   check_size(path, width, height, rgba_premultiplied_linear.size(), 4, "the RGBA buffer");
   const std::vector<uint8_t> bytes = to_srgb8_straight(rgba_premultiplied_linear);
-  write_png_rgba8(path, width, height, bytes, 4);
+  write_png_rgba8(path, width, height, bytes, 4, text);
 }
 
 void write_png_rgba8(const std::string& path, int width, int height,
-                     std::span<const uint8_t> pixels, int channels) {
+                     std::span<const uint8_t> pixels, int channels, const ImageText& text) {
   if (channels != 1 && channels != 3 && channels != 4)
     fail(ExitCode::runtime, "{}: a PNG has 1, 3 or 4 channels, not {}", path, channels);
   check_size(path, width, height, pixels.size(), channels, "the pixel buffer");
@@ -141,6 +158,7 @@ void write_png_rgba8(const std::string& path, int width, int height,
     spec.attribute("oiio:UnassociatedAlpha", 1);
   }
   spec.attribute("oiio:ColorSpace", "sRGB");
+  add_text(spec, text);
   write_with_oiio(path, "png", spec, OIIO::TypeDesc::UINT8, pixels.data());
 }
 
@@ -175,11 +193,20 @@ LoadedImage read_image(const std::string& path) {
     for (int i = 0; i < 16; ++i) image.metadata.world_to_camera[i] = values[i];
     image.metadata.has_camera = true;
   }
+  image.metadata.text = text_of(spec);
   image.pixels.resize(static_cast<size_t>(image.width) * image.height * image.channels);
   if (!in->read_image(0, 0, 0, image.channels, OIIO::TypeDesc::FLOAT, image.pixels.data()))
     fail(ExitCode::runtime, "{}: reading pixels failed: {}", path, in->geterror());
   in->close();
   return image;
+}
+
+ImageText read_image_text(const std::string& path) {
+  auto in = OIIO::ImageInput::open(path);
+  if (!in) fail(ExitCode::runtime, "{}: cannot read image: {}", path, OIIO::geterror());
+  ImageText text = text_of(in->spec());
+  in->close();
+  return text;
 }
 
 }  // namespace hv

@@ -2,6 +2,8 @@
 //  - EXR: linear, premultiplied, half RGBA plus a float Z channel, with the source step and
 //    time (`hv:step`, `hv:time`) and the camera (`worldToCamera`, a 4x4 matrix) as metadata;
 //  - PNG: sRGB-encoded, straight (unassociated) alpha, 8 bits per channel.
+// Both carry text metadata where given (EXR string attributes, PNG tEXt chunks): hv-render puts
+// the digest of what made the frame there (render/frame_digest.h).
 // Every file is written to a temporary name in its own directory and renamed into place, so a
 // reader never sees half a frame and a failed write leaves nothing behind. Errors throw
 // hv::Error(runtime) naming the path.
@@ -9,6 +11,7 @@
 
 #include <array>
 #include <cstdint>
+#include <map>
 #include <span>
 #include <string>
 #include <vector>
@@ -17,6 +20,10 @@
 #include "kernels/camera.h"
 
 namespace hv {
+
+// Text metadata: key (e.g. "hv:digest") to value. Written as EXR string attributes and PNG
+// tEXt chunks; read back from either.
+using ImageText = std::map<std::string, std::string>;
 
 // A 4x4 matrix in OpenEXR's convention (Imath::M44f): row-major, row vectors, p' = p * M, so
 // the translation is the last row.
@@ -29,6 +36,7 @@ struct ExrMetadata {
   // its origin at the eye, +x right, +y up and +z the viewing direction.
   Matrix44 world_to_camera{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
   bool has_camera = false;
+  ImageText text;  // string attributes
 };
 
 // The worldToCamera matrix of a camera view (only its position and axes matter).
@@ -43,12 +51,13 @@ void write_exr(const std::string& path, int width, int height,
 
 // Converts premultiplied linear RGBA to straight-alpha sRGB 8-bit and writes a PNG.
 void write_png(const std::string& path, int width, int height,
-               std::span<const float> rgba_premultiplied_linear);
+               std::span<const float> rgba_premultiplied_linear, const ImageText& text = {});
 
 // Writes a ready 8-bit image (already sRGB, straight alpha): width*height*channels bytes with
 // channels 1 (grey), 3 (RGB) or 4 (RGBA).
 void write_png_rgba8(const std::string& path, int width, int height,
-                     std::span<const uint8_t> pixels, int channels = 4);
+                     std::span<const uint8_t> pixels, int channels = 4,
+                     const ImageText& text = {});
 
 // Premultiplied linear RGBA -> straight-alpha sRGB 8-bit RGBA (what write_png stores).
 std::vector<uint8_t> to_srgb8_straight(std::span<const float> rgba_premultiplied_linear);
@@ -63,7 +72,7 @@ struct LoadedImage {
   std::vector<int> channel_bits;  // stored bits per channel: 8, 16 (half), 32 (float)
   bool associated_alpha = false;  // the file declares premultiplied colour
   std::string color_space;        // OpenImageIO's oiio:ColorSpace ("sRGB", "Linear", ...)
-  ExrMetadata metadata;           // hv:step, hv:time, worldToCamera where the file has them
+  ExrMetadata metadata;           // hv:step, hv:time, worldToCamera, text where the file has them
   std::vector<float> pixels;      // width*height*channels, row 0 at the top
 
   float at(int x, int y, int c) const {
@@ -71,5 +80,9 @@ struct LoadedImage {
   }
 };
 LoadedImage read_image(const std::string& path);
+
+// The text metadata of an image file, from its header alone (no pixels are read): what a rerun
+// checks for each existing frame. Throws hv::Error(runtime) naming the file when unreadable.
+ImageText read_image_text(const std::string& path);
 
 }  // namespace hv

@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "core/parallel.h"
+#include "image/annotate.h"
 #include "image/image_output.h"
 
 namespace hv {
@@ -15,6 +16,9 @@ namespace {
 
 constexpr int kBarGap = 8;
 constexpr int kBarWidth = 24;
+constexpr int kLabelWidth = 72;  // room for the bar's numbers ("-1.25e+05")
+constexpr int kBarMargin = 12;   // above and below the bar, for its end labels
+constexpr double kRangeLow = 0.005, kRangeHigh = 0.995;
 constexpr int kBinsPerSide = 64;
 constexpr uint8_t kBackground[3] = {40, 40, 40};
 
@@ -95,7 +99,8 @@ void slice_color(float t, uint8_t rgb[3]) {
   }
 }
 
-SliceImage render_slice(const StepView& step, const SlicePlane& plane, int field_width) {
+SliceImage render_slice(const StepView& step, const SlicePlane& plane, int field_width,
+                        std::optional<std::pair<float, float>> range) {
   HV_CHECK(plane.axis >= 0 && plane.axis < 3 && field_width > 0);
   SliceImage image;
   image.u_axis = plane.axis == 0 ? 1 : 0;
@@ -114,9 +119,7 @@ SliceImage render_slice(const StepView& step, const SlicePlane& plane, int field
   const float v_size = std::max(image.v_hi - image.v_lo, 1e-30f);
   image.field_width = field_width;
   image.height = std::clamp(int(std::lround(field_width * v_size / u_size)), 16, 8192);
-  image.width = field_width + kBarGap + kBarWidth;
-  image.value_min = step.value_min;
-  image.value_max = step.value_max;
+  image.width = field_width + kBarGap + kBarWidth + kLabelWidth;
   image.values.assign(size_t(field_width) * image.height, std::numeric_limits<float>::quiet_NaN());
 
   // Tets that the plane cuts, binned by their extent in the image plane.
@@ -178,6 +181,23 @@ SliceImage render_slice(const StepView& step, const SlicePlane& plane, int field
     image.near_body_pixels += s == 1;
     image.amr_pixels += s == 2;
   }
+  // The colour range: the one asked for, or the percentiles of what the slice shows, so that
+  // a stagnation peak or a boundary layer does not leave the rest one colour.
+  std::vector<float> finite;
+  for (float v : image.values)
+    if (std::isfinite(v)) finite.push_back(v);
+  if (!finite.empty()) {
+    std::sort(finite.begin(), finite.end());
+    image.data_min = finite.front();
+    image.data_max = finite.back();
+    auto at = [&](double q) { return finite[size_t(q * double(finite.size() - 1) + 0.5)]; };
+    image.value_min = at(kRangeLow);
+    image.value_max = at(kRangeHigh);
+  }
+  if (range) {
+    image.value_min = range->first;
+    image.value_max = range->second;
+  }
 
   // Colour, patch outlines, colour bar.
   image.rgba.assign(size_t(image.width) * image.height * 4, 0);
@@ -188,14 +208,14 @@ SliceImage render_slice(const StepView& step, const SlicePlane& plane, int field
     px[2] = rgb[2];
     px[3] = 255;
   };
-  const float range = image.value_max - image.value_min;
+  const float span = image.value_max - image.value_min;
   for (int y = 0; y < image.height; ++y) {
     for (int x = 0; x < image.width; ++x) put(x, y, kBackground);
     for (int x = 0; x < field_width; ++x) {
       const float v = image.values[size_t(y) * field_width + x];
       if (!std::isfinite(v)) continue;
       uint8_t rgb[3];
-      slice_color(range > 0 ? (v - image.value_min) / range : 0.5f, rgb);
+      slice_color(span > 0 ? (v - image.value_min) / span : 0.5f, rgb);
       put(x, y, rgb);
     }
   }
@@ -223,11 +243,27 @@ SliceImage render_slice(const StepView& step, const SlicePlane& plane, int field
       put(x1, y, rgb);
     }
   }
-  for (int y = 0; y < image.height; ++y) {
+  // The bar: the map from bottom to top over the colour range, with round numbers beside it.
+  ColorBar bar;
+  bar.x = field_width + kBarGap;
+  bar.width = kBarWidth;
+  bar.y = std::min(kBarMargin, image.height / 4);
+  bar.height = std::max(1, image.height - 2 * bar.y);
+  for (int i = 0; i < 256; ++i) {
     uint8_t rgb[3];
-    slice_color(1.0f - (float(y) + 0.5f) / float(image.height), rgb);
-    for (int x = field_width + kBarGap; x < image.width; ++x) put(x, y, rgb);
+    slice_color(float(i) / 255.0f, rgb);
+    bar.colors.push_back({rgb[0], rgb[1], rgb[2]});
   }
+  const std::vector<double> ticks =
+      nice_ticks(image.value_min, image.value_max, std::clamp(image.height / 48, 2, 6));
+  const double spacing = ticks.size() > 1 ? ticks[1] - ticks[0] : 1.0;
+  for (double t : ticks) {
+    bar.tick_positions.push_back(float((t - image.value_min) / (image.value_max - image.value_min)));
+    bar.tick_labels.push_back(tick_label(t, spacing));
+  }
+  bar.labels_left = false;
+  bar.style.size = 12;
+  draw_color_bar(Rgba8View{image.rgba, image.width, image.height}, bar);
   return image;
 }
 

@@ -1,12 +1,17 @@
 // hv-inspect --slice: the field on an axis-aligned cut plane through both grids, sampled as
 // the renderer samples (near-body tets by barycentric interpolation where the plane meets
-// them, else the finest AMR patch there, trilinear), coloured with a fixed perceptual map,
-// with the patch outlines and a colour bar at the right. A quick look that needs no renderer.
+// them, else the finest AMR patch there, trilinear), coloured with a fixed perceptual map over
+// a range that one peak cannot flatten (the 0.5-99.5 percentiles of the slice's own values,
+// or --range), with the patch outlines and a colour bar with numbers at the right. A quick look
+// that needs no renderer.
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
+
+#include <utility>
 
 #include "kernels/step_view.h"
 #include "core/math.h"
@@ -26,7 +31,8 @@ struct SliceImage {
   int field_width = 0;         // the sampled area: columns [0, field_width)
   int u_axis = 0, v_axis = 1;  // world axes along the image's x and (upwards) y
   float u_lo = 0, u_hi = 0, v_lo = 0, v_hi = 0;
-  float value_min = 0, value_max = 0;
+  float value_min = 0, value_max = 0;  // the colour range: the bar's bottom and top
+  float data_min = 0, data_max = 0;    // the slice's own finite values
   std::vector<float> values;  // field_width * height, row 0 at the top; NaN where no grid
   std::vector<uint8_t> rgba;  // width * height * 4, sRGB, straight alpha
   uint64_t near_body_pixels = 0, amr_pixels = 0;
@@ -36,7 +42,9 @@ struct SliceImage {
 };
 
 // `field_width`: pixels across the sampled area (the height follows the domain's aspect).
-SliceImage render_slice(const StepView& step, const SlicePlane& plane, int field_width = 512);
+// `range`: the colour range; unset: the 0.5-99.5 percentiles of the slice's finite values.
+SliceImage render_slice(const StepView& step, const SlicePlane& plane, int field_width = 512,
+                        std::optional<std::pair<float, float>> range = std::nullopt);
 
 // The colour of the map at t in [0, 1] (sRGB bytes).
 void slice_color(float t, uint8_t rgb[3]);

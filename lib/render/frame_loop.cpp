@@ -12,7 +12,11 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/progress.h"
+#include "image/annotate.h"
 #include "image/image_output.h"
+#include "render/frame_annotations.h"
+#include "render/frame_digest.h"
+#include "render/frame_plan.h"
 #include "stream/step_priority.h"
 
 namespace hv {
@@ -86,24 +90,6 @@ std::string lower_extension(const std::string& path) {
   return ext;
 }
 
-// The files one frame produces.
-struct FrameFiles {
-  std::string exr;  // empty: none
-  std::string png;  // empty: none
-};
-
-FrameFiles frame_files(const FrameLoopOptions& options, int64_t frame) {
-  const std::string path = format_frame_path(options.output_pattern, frame);
-  FrameFiles files;
-  if (lower_extension(path) == ".png") {
-    files.png = path;
-  } else {
-    files.exr = path;
-    if (options.png) files.png = fs::path(path).replace_extension(".png").string();
-  }
-  return files;
-}
-
 }  // namespace
 
 AcquiredStep DirectStepSource::acquire(int64_t frame, int64_t step) {
@@ -171,6 +157,46 @@ ExitCode FrameLoopResult::exit_code() const {
   return ExitCode::runtime;
 }
 
+namespace {
+
+std::string render_reason(const FramePlan& plan) {
+  std::string reason = frame_decision_name(plan.decision);
+  for (size_t i = 0; i < plan.changed.size(); ++i)
+    reason += (i == 0 ? ": " : ", ") + plan.changed[i];
+  return reason;
+}
+
+// Writes the frame's files with its recipe and digest in their metadata; the PNG gets the
+// scene's annotations (the EXR stays the clean linear image).
+void write_frame(const FramePlan& plan, const FrameImage& image, const Scene& scene,
+                 const RunPlan& run, const std::string& field) {
+  const std::span<const float> rgba(reinterpret_cast<const float*>(image.rgba.data()),
+                                    image.rgba.size() * 4);
+  ImageText text;
+  text[kDigestKey] = plan.digest;
+  text[kRecipeKey] = plan.recipe.dump();
+  if (!plan.files.exr.empty()) {
+    ExrMetadata meta;
+    meta.step = plan.step;
+    meta.time = plan.time;
+    meta.world_to_camera = world_to_camera_matrix(plan.camera);
+    meta.has_camera = true;
+    meta.text = text;
+    write_exr(plan.files.exr, image.width, image.height, rgba, image.depth, meta);
+  }
+  if (plan.files.png.empty()) return;
+  if (!scene.annotations.any()) {
+    write_png(plan.files.png, image.width, image.height, rgba, text);
+    return;
+  }
+  std::vector<uint8_t> bytes = to_srgb8_straight(rgba);
+  draw_frame_annotations(Rgba8View{bytes, image.width, image.height}, scene, run.range, field,
+                         plan.label);
+  write_png_rgba8(plan.files.png, image.width, image.height, bytes, 4, text);
+}
+
+}  // namespace
+
 FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& options,
                                StepSource& source, FrameRenderer& renderer) {
   check_frame_pattern(options.output_pattern);
@@ -182,51 +208,46 @@ FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& optio
   }
   const auto run_start = Clock::now();
   FrameLoopResult result;
-  // Frames whose files all exist are kept; the source is told so (kSkippedFrame) and fetches
-  // nothing for them.
-  const int64_t frame_count = static_cast<int64_t>(options.schedule.size());
-  std::vector<bool> kept(static_cast<size_t>(frame_count), false);
-  std::vector<int64_t> fetch_schedule = options.schedule;
-  for (int64_t frame = 0; frame < frame_count && !options.force; ++frame) {
-    const FrameFiles files = frame_files(options, frame);
-    bool all_exist = true;
-    for (const std::string& f : {files.exr, files.png})
-      if (!f.empty()) all_exist = all_exist && fs::exists(f);
-    kept[static_cast<size_t>(frame)] = all_exist;
-    if (all_exist) fetch_schedule[static_cast<size_t>(frame)] = kSkippedFrame;
-  }
+  const RunPlan run = plan_frames(scene, options);
+  result.range = run.range;
+  result.range_resolved = true;
+  spdlog::info("{}", describe_plan(run.frames));
+  // The source gets the whole movie's schedule, with every frame that needs no step (kept, or
+  // outside the range) marked kSkippedFrame: it fetches nothing for those.
+  std::vector<int64_t> fetch_schedule(options.schedule.size(), kSkippedFrame);
+  for (const FramePlan& plan : run.frames)
+    if (plan.decision != FrameDecision::keep)
+      fetch_schedule[static_cast<size_t>(plan.frame)] = plan.step;
   source.set_schedule(fetch_schedule);
 
-  Progress progress("frames", options.schedule.size(), parse_progress_mode(options.progress));
+  Progress progress("frames", run.frames.size(), parse_progress_mode(options.progress));
   // The step the renderer holds, kept alive here: the renderer's acceleration data point into
   // its buffers. `renderer_ready` is false until set_step succeeded for it.
   AcquiredStep held;
   bool renderer_ready = false;
-  std::optional<RenderSettings> settings;
-  for (int64_t frame = 0; frame < frame_count; ++frame) {
+  for (const FramePlan& plan : run.frames) {
     FrameRecord record;
-    record.frame = frame;
-    record.step = options.schedule[static_cast<size_t>(frame)];
-    if (record.step >= 0 && record.step < static_cast<int64_t>(options.step_times.size()))
-      record.time = options.step_times[static_cast<size_t>(record.step)];
-    const FrameFiles files = frame_files(options, frame);
-    for (const std::string& f : {files.exr, files.png})
-      if (!f.empty()) record.files.push_back(f);
+    record.frame = plan.frame;
+    record.step = plan.step;
+    record.time = plan.time;
+    record.files = plan.files.list();
+    record.digest = plan.digest;
 
-    if (kept[static_cast<size_t>(frame)]) {
+    if (plan.decision == FrameDecision::keep) {
       record.status = FrameStatus::skipped;
       ++result.skipped;
       result.frames.push_back(std::move(record));
       progress.advance();
       continue;
     }
+    record.reason = render_reason(plan);
 
     if (interrupts && interrupt_requested()) {
       result.interrupted_by = interrupt_signal();
       spdlog::warn(
-          "interrupted (signal {}) before frame {} of {}; the frames written are "
-          "complete and a rerun skips them",
-          result.interrupted_by, frame, frame_count);
+          "interrupted (signal {}) before frame {}; the frames written are complete and a rerun "
+          "keeps them",
+          result.interrupted_by, plan.frame);
       break;
     }
     try {
@@ -235,25 +256,12 @@ FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& optio
         renderer_ready = false;
       }
       auto t0 = Clock::now();
-      AcquiredStep step = source.acquire(frame, record.step);
+      AcquiredStep step = source.acquire(plan.frame, record.step);
       record.bytes_read = step.bytes_read;
       record.cache = step.cache;
       record.time = step.time;
       record.load_ms = seconds_since(t0) * 1e3;
 
-      if (!settings) {
-        // The automatic range is the store's (or else the first step's) and is held, so that
-        // colours mean the same in every frame of the run.
-        const ScalarRange data =
-            options.data_range.value_or(ScalarRange{step.view.value_min, step.view.value_max});
-        result.range = resolve_range(scene.transfer_function, data);
-        result.range_resolved = true;
-        settings = scene.render_settings(result.range, options.domain);
-        spdlog::info("transfer function range [{}, {}] ({})", result.range.lo, result.range.hi,
-                     scene.transfer_function.range ? "from the scene"
-                     : options.data_range          ? "over every step of the store"
-                                                   : "from the first step");
-      }
       t0 = Clock::now();
       if (!renderer_ready || step.owner != held.owner) {
         renderer_ready = false;  // a failed set_step must not leave a stale step behind
@@ -261,41 +269,31 @@ FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& optio
         renderer.set_step(step.view, step.device_view ? &*step.device_view : nullptr);
         renderer_ready = true;
       }
-      const CameraView camera = scene.camera_view(frame, options.domain);
-      FrameImage image = renderer.render(camera, *settings);
+      FrameImage image = renderer.render(plan.camera, run.settings);
       record.render_ms = seconds_since(t0) * 1e3;
       record.render_stats = image.stats;
-      HV_CHECK(image.width == camera.width && image.height == camera.height);
+      HV_CHECK(image.width == plan.camera.width && image.height == plan.camera.height);
 
       t0 = Clock::now();
-      const std::span<const float> rgba(reinterpret_cast<const float*>(image.rgba.data()),
-                                        image.rgba.size() * 4);
-      if (!files.exr.empty()) {
-        ExrMetadata meta;
-        meta.step = record.step;
-        meta.time = record.time;
-        meta.world_to_camera = world_to_camera_matrix(camera);
-        meta.has_camera = true;
-        write_exr(files.exr, image.width, image.height, rgba, image.depth, meta);
-      }
-      if (!files.png.empty()) write_png(files.png, image.width, image.height, rgba);
+      write_frame(plan, image, scene, run, options.field);
       record.write_ms = seconds_since(t0) * 1e3;
       record.status = FrameStatus::rendered;
       ++result.rendered;
-      spdlog::debug("frame {} (step {}): load {:.1f} ms, render {:.1f} ms, write {:.1f} ms", frame,
-                    record.step, record.load_ms, record.render_ms, record.write_ms);
+      spdlog::debug("frame {} (step {}, {}): load {:.1f} ms, render {:.1f} ms, write {:.1f} ms",
+                    plan.frame, record.step, record.reason, record.load_ms, record.render_ms,
+                    record.write_ms);
     } catch (const Error& e) {
       record.status = FrameStatus::failed;
       record.error = e.what();
       record.error_code = e.code();
       ++result.failed;
-      spdlog::error("frame {} (step {}) failed: {}", frame, record.step, e.what());
+      spdlog::error("frame {} (step {}) failed: {}", plan.frame, record.step, e.what());
     } catch (const std::exception& e) {
       record.status = FrameStatus::failed;
       record.error = e.what();
       record.error_code = ExitCode::runtime;
       ++result.failed;
-      spdlog::error("frame {} (step {}) failed: {}", frame, record.step, e.what());
+      spdlog::error("frame {} (step {}) failed: {}", plan.frame, record.step, e.what());
     }
     result.frames.push_back(std::move(record));
     progress.advance();
@@ -319,7 +317,8 @@ void write_frame_stats(const std::string& path, const Scene& scene, const FrameL
                   {"time", f.time},        {"status", frame_status_name(f.status)},
                   {"files", f.files},      {"bytes_read", f.bytes_read},
                   {"load_ms", f.load_ms},  {"render_ms", f.render_ms},
-                  {"write_ms", f.write_ms}};
+                  {"write_ms", f.write_ms}, {"digest", f.digest}};
+    if (!f.reason.empty()) entry["reason"] = f.reason;
     if (f.status == FrameStatus::rendered) {
       entry["rays"] = f.render_stats.rays;
       entry["segments"] = f.render_stats.steps;

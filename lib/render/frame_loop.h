@@ -1,6 +1,7 @@
-// The batch frame loop of hv-render: for each output frame, get its step, render it with the
-// scene's settings and the frame's camera, and write the frame (EXR and/or PNG), keeping
-// existing frames unless forced. A frame that fails (its step cannot be read, rendering throws,
+// The batch frame loop of hv-render: for each output frame of the range asked for, get its
+// step, render it with the scene's settings and the frame's camera, and write the frame (EXR
+// and/or PNG, with its recipe and digest, render/frame_digest.h), keeping existing frames whose
+// digest matches (render/frame_plan.h) unless forced. A frame that fails (its step cannot be read, rendering throws,
 // the file cannot be written) is recorded with its message and the loop goes on; the result
 // says which frames failed, and --stats JSON lists them (exit 5, DESIGN.md "Interfaces").
 //
@@ -19,6 +20,7 @@
 
 #include "core/error.h"
 #include "store/host_step.h"
+#include "render/frame_range.h"
 #include "render/renderer.h"
 #include "render/scene.h"
 #include "stream/interrupt.h"
@@ -93,13 +95,20 @@ struct FrameLoopOptions {
   std::string output_pattern;      // ends in .exr (EXR, plus PNG with `png`) or .png (PNG only)
   bool png = false;                // with an .exr pattern: a PNG beside each EXR
   bool force = false;              // overwrite existing frames
-  std::vector<int64_t> schedule;   // output frame i shows step schedule[i]
+  std::vector<int64_t> schedule;   // the movie: output frame i shows step schedule[i]
+  std::optional<FrameRange> frames;  // the frames rendered now; unset: all of the movie
   std::vector<double> step_times;  // the solver time of every store step (metadata)
-  Box3f domain;                    // the data's domain: automatic camera and unit distance
-  std::string field;               // the variable rendered (for the stats)
-  // The field's range over the whole store (StoreReader::value_range): the automatic colour
-  // range when the scene names none. Unset: the range of the first step loaded.
+  Box3f domain;                    // the data's domain: unit distance, and the default framing
+  std::optional<Box3f> framing;    // the box the automatic camera frames; unset: `domain`
+  std::string field;               // the variable rendered
+  // The automatic colour range when the scene names none (hv-render: percentiles of the
+  // store's values). One of the two must be known before the loop starts.
   std::optional<ScalarRange> data_range;
+  // What identifies the data in each frame's recipe: the store, and per store step its data
+  // (the chunk's checksum); and the renderer with its options.
+  std::string store_identity;
+  std::vector<std::string> step_data;
+  std::string renderer = "cpu";
   std::string progress = "auto";  // auto | always | never
   // SIGINT/SIGTERM stop the loop between frames (every finished frame complete, no partial
   // file) instead of ending the process; the handlers are put back afterwards.
@@ -117,6 +126,8 @@ struct FrameRecord {
   std::string error;  // failed frames: the message
   ExitCode error_code = ExitCode::ok;
   std::vector<std::string> files;  // written (rendered) or kept (skipped)
+  std::string digest;              // the recipe's (render/frame_digest.h)
+  std::string reason;              // why it was rendered ("missing", "changed: image.size")
   uint64_t bytes_read = 0;
   double load_ms = 0.0, render_ms = 0.0, write_ms = 0.0;
   FrameStats render_stats;
@@ -124,7 +135,7 @@ struct FrameRecord {
 };
 
 struct FrameLoopResult {
-  std::vector<FrameRecord> frames;
+  std::vector<FrameRecord> frames;  // the frames of the range, in order
   ScalarRange range;  // the transfer function's range, held for the whole run
   bool range_resolved = false;
   int64_t rendered = 0, skipped = 0, failed = 0;

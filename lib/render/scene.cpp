@@ -1,15 +1,20 @@
 #include "render/scene.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <initializer_list>
 #include <optional>
+#include <regex>
 #include <sstream>
 
 #include <toml++/toml.h>
 
 #include "core/error.h"
+#include "core/suggest.h"
+#include "render/colormap_presets.h"
+#include "render/scene_overrides.h"
 
 namespace hv {
 namespace {
@@ -22,11 +27,25 @@ class SceneReader {
   SceneReader(std::string source, std::string base_dir)
       : source_(std::move(source)), base_dir_(std::move(base_dir)) {}
 
+  // The --set a value came from ("--set image.size=[0, 4]"), or empty for the file's values.
+  static std::string override_of(const toml::node* node) {
+    if (!node || !node->source().path) return {};
+    const std::string& path = *node->source().path;
+    return path.rfind(kSetSourcePrefix, 0) == 0 ? path : std::string();
+  }
+
+  // "shot.toml:12: " for the file's values, "--set camera.view_angle=200: " for an override's.
+  std::string origin(const toml::node* node, int line) const {
+    const std::string set = override_of(node);
+    if (!set.empty()) return set + ": ";
+    if (line > 0) return fmt::format("{}:{}: ", source_, line);
+    return source_ + ": ";
+  }
+
   [[noreturn]] void error(const toml::node* node, const std::string& key,
                           const std::string& what) const {
-    if (node && node->source().begin.line > 0)
-      fail(ExitCode::usage, "{}:{}: {}: {}", source_, node->source().begin.line, key, what);
-    fail(ExitCode::usage, "{}: {}: {}", source_, key, what);
+    fail(ExitCode::usage, "{}{}: {}",
+         origin(node, node ? static_cast<int>(node->source().begin.line) : 0), key, what);
   }
 
   // Every key of `table` must be one of `known`.
@@ -37,13 +56,16 @@ class SceneReader {
       for (const char* k : known) found = found || key.str() == k;
       if (found) continue;
       std::string list;
-      for (const char* k : known) list += (list.empty() ? "" : ", ") + std::string(k);
+      std::vector<std::string> names;
+      for (const char* k : known) {
+        list += (list.empty() ? "" : ", ") + std::string(k);
+        names.emplace_back(k);
+      }
       const std::string name =
           prefix.empty() ? std::string(key.str()) : prefix + "." + std::string(key.str());
-      const int line = static_cast<int>(key.source().begin.line);
-      if (line > 0)
-        fail(ExitCode::usage, "{}:{}: {}: unknown key (known here: {})", source_, line, name, list);
-      fail(ExitCode::usage, "{}: {}: unknown key (known here: {})", source_, name, list);
+      fail(ExitCode::usage, "{}{}: unknown key{} (known here: {})",
+           origin(&node, static_cast<int>(key.source().begin.line)), name,
+           did_you_mean(std::string(key.str()), names), list);
     }
   }
 
@@ -155,9 +177,12 @@ class SceneReader {
     return out;
   }
 
-  std::string resolve_path(const std::string& path) const {
+  // A path in the file is relative to the file's directory; one from --set to the working
+  // directory, where the command was typed.
+  std::string resolve_path(const std::string& path, const toml::node* node) const {
     const fs::path p(path);
-    return p.is_absolute() ? path : (fs::path(base_dir_) / p).string();
+    if (p.is_absolute() || !override_of(node).empty()) return path;
+    return (fs::path(base_dir_) / p).string();
   }
 
   const std::string& source() const { return source_; }
@@ -212,9 +237,21 @@ CameraKeyframe read_keyframe(const SceneReader& r, const toml::table& t, const s
 void read_camera(const SceneReader& r, const toml::table& root, Scene& scene) {
   const toml::table* t = r.table(root, "camera", "camera");
   if (!t) return;
-  r.check_keys(
-      *t, "camera",
-      {"position", "focal_point", "up", "view_angle", "interpolation", "keyframes", "orbit"});
+  r.check_keys(*t, "camera",
+               {"position", "focal_point", "up", "view_angle", "interpolation", "frame_on",
+                "keyframes", "orbit"});
+  if (auto frame_on = r.string(*t, "frame_on", "camera.frame_on")) {
+    if (*frame_on == "visible") {
+      scene.framing = Framing::visible;
+    } else if (*frame_on == "near_body") {
+      scene.framing = Framing::near_body;
+    } else if (*frame_on == "domain") {
+      scene.framing = Framing::domain;
+    } else {
+      r.error(t->get("frame_on"), "camera.frame_on",
+              fmt::format("\"{}\" is not one of visible, near_body, domain", *frame_on));
+    }
+  }
   CameraPath& cam = scene.camera;
   cam.position = r.vec3(*t, "position", "camera.position");
   cam.focal_point = r.vec3(*t, "focal_point", "camera.focal_point");
@@ -283,18 +320,45 @@ void read_transfer_function(const SceneReader& r, const toml::table& root, Scene
   const toml::node* colormap = t->get("colormap");
   const toml::node* colors = t->get("colors");
   if (colormap && colors) r.error(colors, p + ".colors", "give colormap or colors, not both");
-  if (t->get("colormap_name") && !colormap)
-    r.error(t->get("colormap_name"), p + ".colormap_name", "needs transfer_function.colormap");
-  if (colormap) {
-    const auto file = r.string(*t, "colormap", p + ".colormap");
+  const toml::node* colormap_name = t->get("colormap_name");
+  if (colormap_name && colors)
+    r.error(colors, p + ".colors", "give colormap_name or colors, not both");
+  if (colormap || colormap_name) {
     const std::string name = r.string(*t, "colormap_name", p + ".colormap_name").value_or("");
-    ColorMap map = load_paraview_colormap(r.resolve_path(*file), name);
+    const std::string name_where =
+        colormap_name
+            ? r.origin(colormap_name, static_cast<int>(colormap_name->source().begin.line)) + p +
+                  ".colormap_name"
+            : std::string();
+    ColorMap map;
+    if (colormap) {
+      const auto file = r.string(*t, "colormap", p + ".colormap");
+      tf.colormap_file = fs::absolute(r.resolve_path(*file, colormap)).lexically_normal().string();
+      try {
+        map = load_paraview_colormap(tf.colormap_file, name);
+      } catch (const Error&) {
+        // A name from --set that the scene's file lacks but hv ships
+        // (--set transfer_function.colormap_name=Viridis over the demo's scene) is the preset.
+        const std::optional<ColorMap> preset = SceneReader::override_of(colormap_name).empty()
+                                                   ? std::nullopt
+                                                   : find_colormap_preset(name);
+        if (name.empty() || !preset) throw;
+        map = *preset;
+        tf.colormap_file.clear();
+      }
+    } else {
+      // A name alone is one of the presets hv ships (render/colormap_presets.h).
+      map = colormap_preset(name, name_where);
+    }
+    tf.colormap_name = map.name;
     // A preset's positions are rescaled onto the range, as ParaView applies one; in data
     // units they are taken as written.
     tf.colors = tf.data_units ? map : normalized_colormap(map);
     tf.opacity.clear();  // the preset's own opacity points, unless the scene gives some
+    tf.default_opacity = false;
   }
   if (colors) {
+    tf.colormap_name.clear();
     tf.colors = ColorMap{};
     tf.colors.name = "inline";
     tf.colors.space = ColorSpace::rgb;
@@ -308,11 +372,13 @@ void read_transfer_function(const SceneReader& r, const toml::table& root, Scene
         parse_color_space(*space, fmt::format("{}:{}: {}.color_space", r.source(),
                                               t->get("color_space")->source().begin.line, p));
   if (const toml::node* opacity = t->get("opacity")) {
+    tf.default_opacity = false;
     tf.opacity.clear();
     for (const auto& row : r.rows(opacity, p + ".opacity", 2, "[x, opacity]"))
       tf.opacity.push_back(OpacityPoint{static_cast<float>(row[0]), static_cast<float>(row[1])});
-  } else if (colormap && tf.colors.opacities.empty()) {
-    tf.opacity = TransferFunction::cool_to_warm().opacity;  // a ramp, as the default
+  } else if ((colormap || colormap_name) && tf.colors.opacities.empty()) {
+    tf.opacity = TransferFunction::cool_to_warm().opacity;  // the default's ramp
+    tf.default_opacity = true;
   }
   if (const toml::node* range = t->get("range")) {
     const std::vector<double> lohi = r.numbers(range, p + ".range", 2, 2);
@@ -394,7 +460,124 @@ void read_animation(const SceneReader& r, const toml::table& root, Scene& scene)
   }
 }
 
+void read_annotations(const SceneReader& r, const toml::table& root, Scene& scene) {
+  const toml::table* t = r.table(root, "annotations", "annotations");
+  if (!t) return;
+  const std::string p = "annotations";
+  r.check_keys(
+      *t, p, {"color_bar", "color_bar_title", "title", "label", "font_size", "text_color", "font"});
+  Annotations& a = scene.annotations;
+  if (auto b = r.boolean(*t, "color_bar", p + ".color_bar")) a.color_bar = *b;
+  if (auto s = r.string(*t, "color_bar_title", p + ".color_bar_title")) a.color_bar_title = *s;
+  if (auto s = r.string(*t, "title", p + ".title")) a.title = *s;
+  if (auto s = r.string(*t, "label", p + ".label")) {
+    const toml::node* node = t->get("label");
+    // Formatted once here, so that a bad template is a scene error, not a failed frame.
+    format_frame_label(*s, 0.0, 0, 0, "",
+                       r.origin(node, static_cast<int>(node->source().begin.line)) + p + ".label");
+    a.label = *s;
+  }
+  if (auto n = r.integer(*t, "font_size", p + ".font_size", 0, 1000)) a.font_size = int(*n);
+  if (auto c = r.vec3(*t, "text_color", p + ".text_color")) {
+    for (int i = 0; i < 3; ++i)
+      if ((*c)[i] < 0.0f || (*c)[i] > 1.0f)
+        r.error(t->get("text_color"), p + ".text_color",
+                fmt::format("{} is out of range [0, 1]", (*c)[i]));
+    a.text_color = *c;
+  }
+  if (auto s = r.string(*t, "font", p + ".font")) {
+    if (s->empty()) r.error(t->get("font"), p + ".font", "must not be empty");
+    const toml::node* node = t->get("font");
+    // A path (it names a directory or an extension) is resolved like a colour map file.
+    const bool is_path = s->find('/') != std::string::npos || fs::path(*s).has_extension();
+    a.font = is_path ? r.resolve_path(*s, node) : *s;
+  }
+}
+
 }  // namespace
+
+const char* framing_name(Framing framing) {
+  switch (framing) {
+    case Framing::visible:
+      return "visible";
+    case Framing::near_body:
+      return "near_body";
+    case Framing::domain:
+      return "domain";
+  }
+  return "?";
+}
+
+int Annotations::font_size_for(int height) const {
+  if (font_size > 0) return font_size;
+  return std::clamp(height / 30, 10, 48);
+}
+
+namespace {
+
+// A format spec fmt accepts for the kind of value: [[fill]align][sign][#][0][width][.precision]
+// [type]. Checked here, before fmt sees it: an invalid template is the user's error, and an
+// exception thrown inside fmt's formatting does not unwind cleanly in every build.
+bool valid_label_spec(const std::string& spec, char kind) {
+  static const std::regex number(R"(^([^{}]?[<>^])?[+ -]?#?0?[0-9]{0,3}(\.[0-9]{1,2})?[eEfFgG]?$)");
+  static const std::regex integer(R"(^([^{}]?[<>^])?[+ -]?#?0?[0-9]{0,3}[dxXbo]?$)");
+  static const std::regex text(R"(^([^{}]?[<>^])?[0-9]{0,3}s?$)");
+  return std::regex_match(spec, kind == 'f' ? number : kind == 'i' ? integer : text);
+}
+
+}  // namespace
+
+std::string format_frame_label(const std::string& label, double time, int64_t step, int64_t frame,
+                               const std::string& field, const std::string& where) {
+  auto refuse = [&](const std::string& why) {
+    fail(ExitCode::usage,
+         "{}: \"{}\" is not a label template ({}); it may use {{time}}, {{step}}, {{frame}}, "
+         "{{field}}, e.g. \"t = {{time:.3f}} s\"",
+         where, label, why);
+  };
+  std::string out;
+  for (size_t i = 0; i < label.size(); ++i) {
+    const char c = label[i];
+    if (c == '}') {
+      if (i + 1 < label.size() && label[i + 1] == '}') {
+        out += '}';
+        ++i;
+        continue;
+      }
+      refuse("a '}' without its '{'");
+    }
+    if (c != '{') {
+      out += c;
+      continue;
+    }
+    if (i + 1 < label.size() && label[i + 1] == '{') {
+      out += '{';
+      ++i;
+      continue;
+    }
+    const size_t close = label.find('}', i);
+    if (close == std::string::npos) refuse("a '{' without its '}'");
+    const std::string inside = label.substr(i + 1, close - i - 1);
+    const size_t colon = inside.find(':');
+    const std::string name = inside.substr(0, colon);
+    const std::string spec = colon == std::string::npos ? "" : inside.substr(colon + 1);
+    const char kind = name == "time"                        ? 'f'
+                      : (name == "step" || name == "frame") ? 'i'
+                      : name == "field"                     ? 's'
+                                                            : '?';
+    if (kind == '?') refuse("no field named \"" + name + "\"");
+    if (!valid_label_spec(spec, kind)) refuse("\"" + spec + "\" is not a format for " + name);
+    const std::string format = "{:" + spec + "}";
+    if (kind == 'f')
+      out += fmt::format(fmt::runtime(format), time);
+    else if (kind == 'i')
+      out += fmt::format(fmt::runtime(format), name == "step" ? step : frame);
+    else
+      out += fmt::format(fmt::runtime(format), field);
+    i = close;
+  }
+  return out;
+}
 
 Method parse_method(const std::string& text, const std::string& where) {
   if (text == "single" || text == "single_pass") return Method::single_pass;
@@ -419,17 +602,19 @@ const char* step_mode_name(StepMode mode) {
   return mode == StepMode::wrap ? "wrap" : "clamp";
 }
 
-Scene parse_scene(const std::string& text, const std::string& source, const std::string& base_dir) {
+Scene parse_scene(const std::string& text, const std::string& source, const std::string& base_dir,
+                  const std::vector<std::string>& overrides) {
   toml::table root;
   try {
     root = toml::parse(text, source);
   } catch (const toml::parse_error& e) {
     fail(ExitCode::usage, "{}:{}: {}", source, e.source().begin.line, e.description());
   }
+  apply_scene_overrides(root, overrides);
   SceneReader r(source, base_dir);
-  r.check_keys(
-      root, "",
-      {"field", "image", "camera", "transfer_function", "lighting", "sampling", "animation"});
+  r.check_keys(root, "",
+               {"field", "image", "camera", "transfer_function", "lighting", "sampling",
+                "animation", "annotations"});
   Scene scene;
   scene.source = source;
   if (auto field = r.string(root, "field", "field")) {
@@ -442,16 +627,17 @@ Scene parse_scene(const std::string& text, const std::string& source, const std:
   read_lighting(r, root, scene);
   read_sampling(r, root, scene);
   read_animation(r, root, scene);
+  read_annotations(r, root, scene);
   return scene;
 }
 
-Scene load_scene(const std::string& path) {
+Scene load_scene(const std::string& path, const std::vector<std::string>& overrides) {
   std::ifstream in(path, std::ios::binary);
   if (!in) fail(ExitCode::usage, "{}: cannot open scene file", path);
   std::ostringstream text;
   text << in.rdbuf();
   const fs::path parent = fs::path(path).parent_path();
-  return parse_scene(text.str(), path, parent.empty() ? "." : parent.string());
+  return parse_scene(text.str(), path, parent.empty() ? "." : parent.string(), overrides);
 }
 
 float Scene::unit_distance(const Box3f& domain) const {
@@ -460,8 +646,8 @@ float Scene::unit_distance(const Box3f& domain) const {
   return diagonal > 0.0f ? 0.01f * diagonal : 1.0f;
 }
 
-CameraView Scene::camera_view(int64_t frame, const Box3f& domain) const {
-  return make_view(camera.pose_at(frame_time(frame), domain), width, height);
+CameraView Scene::camera_view(int64_t frame, const Box3f& framing_box) const {
+  return make_view(camera.pose_at(frame_time(frame), framing_box), width, height);
 }
 
 RenderSettings Scene::render_settings(ScalarRange data_range, const Box3f& domain) const {

@@ -16,8 +16,21 @@ TransferFunction TransferFunction::cool_to_warm() {
   tf.colors.colors = {{0.0f, {0.231373f, 0.298039f, 0.752941f}},
                       {0.5f, {0.865003f, 0.865003f, 0.865003f}},
                       {1.0f, {0.705882f, 0.0156863f, 0.14902f}}};
-  tf.opacity = {{0.0f, 0.0f}, {1.0f, 1.0f}};
+  tf.opacity = default_opacity_ramp(true);
   return tf;
+}
+
+std::vector<OpacityPoint> default_opacity_ramp(bool rising) {
+  if (rising) return {{0.0f, 0.0f}, {0.25f, 0.0f}, {1.0f, kDefaultOpacity}};
+  return {{0.0f, kDefaultOpacity}, {0.75f, 0.0f}, {1.0f, 0.0f}};
+}
+
+bool orient_default_opacity(TransferFunction& tf, ScalarRange range, float median) {
+  if (!tf.default_opacity || tf.data_units) return true;
+  const float position = range.hi > range.lo ? (median - range.lo) / (range.hi - range.lo) : 0.0f;
+  const bool rising = !(position > 0.5f);
+  tf.opacity = default_opacity_ramp(rising);
+  return rising;
 }
 
 ColorMap normalized_colormap(const ColorMap& map) {

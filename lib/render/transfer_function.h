@@ -8,6 +8,7 @@
 #pragma once
 
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "core/math.h"
@@ -25,7 +26,14 @@ struct TransferFunction {
   // span of its points onto [0, 1], as ParaView applies a preset), or in data units when
   // `data_units` is set. The map's own opacity points are used when `opacity` is empty.
   ColorMap colors;
+  // Where the colours came from, for the printed scene: a preset's name (from colormap_file, or
+  // one of the compiled-in presets when colormap_file is empty); both empty for inline colours.
+  std::string colormap_file;
+  std::string colormap_name;
   std::vector<OpacityPoint> opacity;
+  // The opacity is the default ramp (no opacity in the scene or its colour map): its direction
+  // is the data's to decide (orient_default_opacity).
+  bool default_opacity = true;
   bool data_units = false;
   // The scalar range the table covers; unset: the field's range in the data.
   std::optional<ScalarRange> range;
@@ -35,9 +43,20 @@ struct TransferFunction {
   // Entries of the renderer's table.
   int table_entries = 1024;
 
-  // The default map: ParaView's "Cool to Warm" (Diverging) with a linear opacity ramp.
+  // The default map: ParaView's "Cool to Warm" (Diverging) with the default opacity ramp.
   static TransferFunction cool_to_warm();
 };
+
+// The default opacity: transparent over the quarter of the range at one end, rising linearly
+// to kDefaultOpacity at the other. `rising`: the low end is hidden.
+inline constexpr float kDefaultOpacity = 0.5f;
+std::vector<OpacityPoint> default_opacity_ramp(bool rising);
+
+// Points the default ramp away from where the field's values mostly lie (the free stream), so
+// that what differs from it shows: with `median` (of every value of the store) in the upper
+// half of `range` the ramp falls (pressure, whose free stream is its highest value), else it
+// rises. Returns whether it rises. Leaves a scene's own opacity (and data units) alone.
+bool orient_default_opacity(TransferFunction& tf, ScalarRange range, float median);
 
 // Rescales a colour map's colour and opacity points from the span of its colour points onto
 // [0, 1] (a map with a single point or zero span maps it to 0).
