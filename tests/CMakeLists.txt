@@ -8,6 +8,8 @@ target_link_libraries(hv_catch_main PUBLIC Catch2::Catch2)
 set(HV_SKIP_RETURN_CODE 77)  # tests/skip.h
 add_executable(hv_tests ${_test_srcs} $<TARGET_OBJECTS:hv_catch_main>)
 target_link_libraries(hv_tests PRIVATE hv_render hv_synth hv_inspect Catch2::Catch2 hv_warnings)
+# What several tests share (mesh builders, tool runs, stores, fakes) is in fixtures/.
+target_include_directories(hv_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/fixtures)
 target_compile_definitions(hv_tests PRIVATE
   HV_TEST_BINARY_DIR="${PROJECT_BINARY_DIR}" HV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # TetGen is AGPL: linked into the tests only, never into the shipped tools.
@@ -19,6 +21,16 @@ if(HV_TETGEN_INCLUDE AND HV_TETGEN_LIB)
   target_compile_definitions(hv_tests PRIVATE TETLIBRARY HV_HAVE_TETGEN=1)
 endif()
 add_dependencies(hv_tests hv-preprocess hv-render hv-inspect hv-synth)
+
+# The fault tests' LD_PRELOAD library (fault/fault_inject.c): chosen calls of the tools fail
+# with the errno of a full disk, a quota, a failing device or a read-only mount.
+add_library(hv_fault_inject SHARED fault/fault_inject.c)
+target_link_libraries(hv_fault_inject PRIVATE ${CMAKE_DL_LIBS})
+set_target_properties(hv_fault_inject PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY
+                                                            ${PROJECT_BINARY_DIR}/bin)
+add_dependencies(hv_tests hv_fault_inject)
+target_compile_definitions(hv_tests PRIVATE
+  HV_FAULT_INJECT_LIB="$<TARGET_FILE:hv_fault_inject>")
 catch_discover_tests(hv_tests
   WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
   PROPERTIES ENVIRONMENT "HV_BIN_DIR=${PROJECT_BINARY_DIR}/bin"
@@ -56,4 +68,12 @@ if(HV_TSAN)
   add_executable(hv_stream_tests test_stream_cache.cpp test_stream_priority.cpp ${_stream_core}
                                  $<TARGET_OBJECTS:hv_catch_main>)
   target_link_libraries(hv_stream_tests PRIVATE hv_core hv_kernels Catch2::Catch2 hv_warnings)
+  target_include_directories(hv_stream_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/fixtures)
+endif()
+
+# The include graph follows the layers of docs/layout.md (no folder includes one above it).
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME layers COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/layers/check_layers.py
+                                ${PROJECT_SOURCE_DIR})
 endif()

@@ -102,12 +102,12 @@ void prepare_output_folder(const std::string& pattern) {
   if (!dir.empty() && !fs::is_directory(dir, ec)) {
     fs::create_directories(dir, ec);
     if (ec)
-      hv::fail(hv::ExitCode::usage, "-o {}: cannot create the output folder {}: {}", pattern,
-               shown, ec.message());
+      hv::fail(hv::ExitCode::usage, "-o {}: cannot create the output folder {}: {}", pattern, shown,
+               ec.message());
   }
   if (::access(shown.c_str(), W_OK) != 0)
-    hv::fail(hv::ExitCode::usage, "-o {}: the output folder {} is not writable: {}", pattern,
-             shown, std::strerror(errno));
+    hv::fail(hv::ExitCode::usage, "-o {}: the output folder {} is not writable: {}", pattern, shown,
+             std::strerror(errno));
 }
 
 // The transfer function's automatic range: the 0.5 and 99.5 percentiles of the field's values
@@ -115,21 +115,28 @@ void prepare_output_folder(const std::string& pattern) {
 hv::ScalarRange automatic_range(const hv::StoreReader& reader, size_t variable,
                                 const std::string& field) {
   if (const auto q = reader.value_quantiles(variable, kRangeLow, kRangeHigh)) {
-    spdlog::info("transfer function range [{}, {}]: the 0.5-99.5 percentiles of {} over every "
-                 "step of the store (--range or transfer_function.range to choose one)",
-                 q->first, q->second, field);
+    spdlog::info(
+        "transfer function range [{}, {}]: the 0.5-99.5 percentiles of {} over every "
+        "step of the store (--range or transfer_function.range to choose one)",
+        q->first, q->second, field);
     return {q->first, q->second};
   }
   const auto [lo, hi] = reader.value_range(variable);
-  spdlog::info("transfer function range [{}, {}]: min and max of {} over every step (the store "
-               "predates value histograms; hv-preprocess --force writes them, for percentiles)",
-               lo, hi, field);
+  spdlog::info(
+      "transfer function range [{}, {}]: min and max of {} over every step (the store "
+      "predates value histograms; hv-preprocess --force writes them, for percentiles)",
+      lo, hi, field);
   return {lo, hi};
 }
 
-std::string renderer_identity(const hv::RenderCommand& opt) {
-  if (opt.device != "cuda") return "cpu";
-  return "cuda amr_storage=" + opt.gpu.amr_storage + " launch=" + opt.gpu.multi_pass_launch;
+// The backend and its options as frame recipes name them (render/frame_digest.h).
+std::string renderer_identity(const hv::DeviceOptions& device) {
+  std::string id = hv::device_name(device.device);
+  if (device.amr_storage)
+    id += std::string(" amr_storage=") + hv::amr_storage_name(*device.amr_storage);
+  if (device.multi_pass_launch)
+    id += std::string(" launch=") + hv::multi_pass_launch_name(*device.multi_pass_launch);
+  return id;
 }
 
 int render(hv::RenderCommand& opt, const hv::CommonOptions& common) {
@@ -172,9 +179,11 @@ int render(hv::RenderCommand& opt, const hv::CommonOptions& common) {
     movie.output = opt.movie;
     hv::check_movie_job(movie);
   }
+  const hv::DeviceOptions device =
+      hv::parse_device_options(opt.device, opt.amr_storage, opt.multi_pass_launch);
+  const bool cuda = device.device == hv::Device::cuda;
   // The backend first, so that a machine without a GPU says so before any work is done.
-  std::unique_ptr<hv::FrameRenderer> renderer =
-      opt.device == "cuda" ? hv::make_cuda_frame_renderer(opt.gpu) : hv::make_cpu_frame_renderer();
+  hv::Renderer renderer(device);
 
   const hv::StoreReader reader = hv::StoreReader::open(opt.store);
   const hv::Manifest& manifest = reader.manifest();
@@ -189,10 +198,11 @@ int render(hv::RenderCommand& opt, const hv::CommonOptions& common) {
 
   // Shading needs the stored gradients; a store made without them says so in its settings.
   if (scene.lighting.enabled && !manifest.settings.value("gradients", true))
-    hv::fail(hv::ExitCode::usage,
-             "{}: the store has no gradients (hv-preprocess --no-gradients), which shading needs; "
-             "turn it off in the scene ([lighting] enabled = false, or --set lighting.enabled=false)",
-             opt.store);
+    hv::fail(
+        hv::ExitCode::usage,
+        "{}: the store has no gradients (hv-preprocess --no-gradients), which shading needs; "
+        "turn it off in the scene ([lighting] enabled = false, or --set lighting.enabled=false)",
+        opt.store);
 
   const int64_t step_count = static_cast<int64_t>(reader.step_count());
   if (step_count == 0)
@@ -221,13 +231,12 @@ int render(hv::RenderCommand& opt, const hv::CommonOptions& common) {
     loop.step_times.push_back(s.time);
     loop.step_data.push_back(hv::checksum_hex(s.chunk.checksum));
   }
-  loop.store_identity = hv::checksum_hex(manifest.fingerprint) + "/" +
-                        hv::checksum_hex(manifest.base.checksum);
-  loop.renderer = renderer_identity(opt);
+  loop.store_identity =
+      hv::checksum_hex(manifest.fingerprint) + "/" + hv::checksum_hex(manifest.base.checksum);
+  loop.renderer = renderer_identity(device);
   loop.domain = manifest.domain;
   loop.field = field;
-  if (!scene.transfer_function.range)
-    loop.data_range = automatic_range(reader, variable, field);
+  if (!scene.transfer_function.range) loop.data_range = automatic_range(reader, variable, field);
   loop.progress = common.progress;
   // The default opacity hides the part of the range where the field mostly lies (its free
   // stream), from the median of every value of the store.
@@ -235,14 +244,13 @@ int render(hv::RenderCommand& opt, const hv::CommonOptions& common) {
     const hv::ScalarRange range = hv::resolve_range(
         scene.transfer_function, loop.data_range.value_or(hv::ScalarRange{0.0f, 1.0f}));
     const auto median = reader.value_quantiles(variable, 0.5, 0.5);
-    const bool rising =
-        hv::orient_default_opacity(scene.transfer_function, range,
-                                   median ? median->first : range.lo);
-    spdlog::info("opacity: the default ramp, hiding the {} quarter of the range{}",
-                 rising ? "lowest" : "highest",
-                 median ? fmt::format(" (where most of {}'s values lie; median {})", field,
-                                      median->first)
-                        : std::string(" (the store predates value histograms)"));
+    const bool rising = hv::orient_default_opacity(scene.transfer_function, range,
+                                                   median ? median->first : range.lo);
+    spdlog::info(
+        "opacity: the default ramp, hiding the {} quarter of the range{}",
+        rising ? "lowest" : "highest",
+        median ? fmt::format(" (where most of {}'s values lie; median {})", field, median->first)
+               : std::string(" (the store predates value histograms)"));
   }
 
   // The automatic camera frames what the movie's first step shows (or its near-body blocks):
@@ -263,7 +271,7 @@ int render(hv::RenderCommand& opt, const hv::CommonOptions& common) {
   // A scene models no more than it needs (DESIGN.md decision 10): one variable, gradients
   // only for shading, KD stage 2 only for the single-pass method.
   const hv::StepNeeds needs{field, scene.lighting.enabled, scene.method == hv::Method::single_pass};
-  if (opt.dry_run) return hv::print_dry_run(scene, loop, reader, needs, *renderer);
+  if (opt.dry_run) return hv::print_dry_run(scene, loop, reader, needs, renderer);
 
   prepare_output_folder(opt.output);
   // Steps come through the cache hierarchy (lib/stream): its thread reads the next frames'
@@ -271,7 +279,7 @@ int render(hv::RenderCommand& opt, const hv::CommonOptions& common) {
   // into the GPU level (L1), whose copies the kernels read.
   hv::CacheSettings cache;
   std::unique_ptr<hv::DeviceLevel> gpu_level;
-  if (opt.device == "cuda") {
+  if (cuda) {
     std::string why;
     gpu_level = hv::make_cuda_device_level(&why);
     if (!gpu_level) hv::fail(hv::ExitCode::runtime, "--device cuda: {}", why);
@@ -279,16 +287,17 @@ int render(hv::RenderCommand& opt, const hv::CommonOptions& common) {
   }
   cache.host_capacity = cache_capacity(opt.host_cache, "--host-cache");
   cache.device_capacity = cache_capacity(opt.gpu_cache, "--gpu-cache");
-  if (cache.device_capacity != 0 && opt.device != "cuda")
+  if (cache.device_capacity != 0 && !cuda)
     spdlog::warn("--gpu-cache has no effect with --device {}", opt.device);
   hv::CachedStepSource source(hv::make_store_loader(reader, needs), step_count, cache);
 
-  spdlog::info("{}: frames {} of a movie of {} ({}; {} steps listed, {}), {}x{}{}, method {}, "
-               "field {}",
-               opt.store, hv::format_frame_range(*loop.frames), frame_count, scene.source,
-               steps.size(), hv::step_mode_name(scene.step_mode), scene.width, scene.height,
-               opt.preview ? " (preview)" : "", hv::method_option_name(scene.method), field);
-  const hv::FrameLoopResult result = hv::run_frame_loop(scene, loop, source, *renderer);
+  spdlog::info(
+      "{}: frames {} of a movie of {} ({}; {} steps listed, {}), {}x{}{}, method {}, "
+      "field {}",
+      opt.store, hv::format_frame_range(*loop.frames), frame_count, scene.source, steps.size(),
+      hv::step_mode_name(scene.step_mode), scene.width, scene.height,
+      opt.preview ? " (preview)" : "", hv::method_name(scene.method), field);
+  const hv::FrameLoopResult result = hv::run_frame_loop(scene, loop, source, renderer);
   if (!opt.stats.empty()) hv::write_frame_stats(opt.stats, scene, loop, result, opt.store);
   spdlog::info("{} rendered, {} kept, {} failed in {:.2f} s", result.rendered, result.skipped,
                result.failed, result.total_s);
@@ -308,12 +317,12 @@ int render(hv::RenderCommand& opt, const hv::CommonOptions& common) {
               : std::string());
     }
   }
-  if (result.interrupted_by != 0 && result.failed == 0) {
+  if (result.interrupted_by != 0) {
     spdlog::warn(
         "interrupted by signal {}: {} frames written; run again to finish (frames "
         "already written are kept)",
         result.interrupted_by, result.rendered);
-    return static_cast<int>(hv::ExitCode::partial);
+    return static_cast<int>(result.exit_code());  // 130 (SIGINT) or 143 (SIGTERM)
   }
 
   const hv::ExitCode code = result.exit_code();
@@ -371,22 +380,20 @@ int main(int argc, char** argv) {
                "rendered, the bytes read and an estimated time; render nothing");
   app.add_flag("--preview", opt.preview,
                "A quarter of the size, half the samples, into f.NNNN.preview.png (quick look)");
-  app.add_option("--method", opt.method, "single, multi or reference (overrides the scene)")
-      ->check(CLI::IsMember({"single", "multi", "reference"}));
+  app.add_option("--method", opt.method, "single, multi or reference (overrides the scene)");
   app.add_option("--size", opt.size, "Image size WxH (overrides the scene), e.g. 1024x1024");
   app.add_option("--field", opt.field, "Variable to render (overrides the scene)");
   app.add_option("--stats", opt.stats, "Write per-frame times, steps and bytes read as JSON");
-  app.add_flag("--force", opt.force, "Render every frame again (default: keep frames whose "
-                                     "digest shows the same settings)");
-  app.add_option("--device", opt.device, "cpu, or cuda when built with the CUDA backend")
-      ->check(CLI::IsMember({"cpu", "cuda"}));
-  app.add_option("--amr-storage", opt.gpu.amr_storage,
-                 "GPU storage of the AMR samples: texture (one per patch), packed (one atlas), "
-                 "linear (as on the CPU)")
-      ->check(CLI::IsMember({"texture", "packed", "linear"}));
-  app.add_option("--multi-pass-launch", opt.gpu.multi_pass_launch,
-                 "GPU multi-pass: per-pass (one launch per peel) or one-kernel")
-      ->check(CLI::IsMember({"per-pass", "one-kernel"}));
+  app.add_flag("--force", opt.force,
+               "Render every frame again (default: keep frames whose "
+               "digest shows the same settings)");
+  app.add_option("--device", opt.device, "cpu, or cuda when built with the CUDA backend");
+  app.add_option("--amr-storage", opt.amr_storage,
+                 "GPU storage of the AMR samples: texture (one per patch; the default), packed "
+                 "(one atlas), linear (as on the CPU)");
+  app.add_option("--multi-pass-launch", opt.multi_pass_launch,
+                 "Multi-pass: per-pass (one launch per peel; the GPU's default) or one-kernel "
+                 "(each pixel's whole loop; the CPU's default)");
   app.add_option("--host-cache", opt.host_cache,
                  "Host memory for cached steps (8GiB, 512MiB); default half the free memory");
   app.add_option("--gpu-cache", opt.gpu_cache,

@@ -31,7 +31,8 @@ struct RenderCommand {
   std::string stats;
   bool force = false;
   std::string device = "cpu";
-  GpuOptions gpu;
+  std::string amr_storage;        // the backend's default when empty
+  std::string multi_pass_launch;  // the backend's default when empty
   std::string host_cache;
   std::string gpu_cache;
 };

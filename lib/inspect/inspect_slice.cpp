@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <limits>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/parallel.h"
 #include "image/annotate.h"
@@ -49,7 +51,7 @@ float sample_patch(const StepView& step, const AmrPatchView& patch, const Vec3f&
     i = std::min(i, patch.dims[0] - 1);
     j = std::min(j, patch.dims[1] - 1);
     k = std::min(k, patch.dims[2] - 1);
-    return step.amr_values[patch.offset + uint64_t(i) +
+    return step.amr_values[patch.sample_offset + uint64_t(i) +
                            uint64_t(patch.dims[0]) * (uint64_t(j) + uint64_t(patch.dims[1]) * k)];
   };
   float result = 0.0f;
@@ -268,6 +270,9 @@ SliceImage render_slice(const StepView& step, const SlicePlane& plane, int field
 }
 
 void write_slice_png(const std::string& path, const SliceImage& image) {
+  // A killed earlier run of this host may have left its temporary beside the file.
+  const std::string dir = std::filesystem::path(path).parent_path().string();
+  remove_stale_temporaries(dir.empty() ? "." : dir);
   write_png_rgba8(path, image.width, image.height, image.rgba, 4);
 }
 

@@ -64,7 +64,7 @@ json frame_recipe(const FrameRecipeInputs& in) {
         {"specular", scene.lighting.specular},
         {"shininess", scene.lighting.shininess}}},
       {"sampling",
-       {{"method", method_option_name(scene.method)},
+       {{"method", method_name(scene.method)},
         {"fine_samples_per_voxel", scene.fine_samples_per_voxel},
         {"coarse_samples_per_voxel", scene.coarse_samples_per_voxel},
         {"preintegration", scene.preintegration},

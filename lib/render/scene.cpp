@@ -579,25 +579,6 @@ std::string format_frame_label(const std::string& label, double time, int64_t st
   return out;
 }
 
-Method parse_method(const std::string& text, const std::string& where) {
-  if (text == "single" || text == "single_pass") return Method::single_pass;
-  if (text == "multi" || text == "multi_pass") return Method::multi_pass;
-  if (text == "reference") return Method::reference;
-  fail(ExitCode::usage, "{}: method \"{}\" is not one of single, multi, reference", where, text);
-}
-
-const char* method_option_name(Method method) {
-  switch (method) {
-    case Method::single_pass:
-      return "single";
-    case Method::multi_pass:
-      return "multi";
-    case Method::reference:
-      return "reference";
-  }
-  return "?";
-}
-
 const char* step_mode_name(StepMode mode) {
   return mode == StepMode::wrap ? "wrap" : "clamp";
 }
@@ -654,7 +635,7 @@ RenderSettings Scene::render_settings(ScalarRange data_range, const Box3f& domai
   RenderSettings s;
   s.method = method;
   const ScalarRange range = resolve_range(transfer_function, data_range);
-  s.transfer_function = build_tf_table(transfer_function, range, unit_distance(domain));
+  s.transfer_function = sample_transfer_function(transfer_function, range, unit_distance(domain));
   s.tf_min = range.lo;
   s.tf_max = range.hi;
   s.lighting = lighting;

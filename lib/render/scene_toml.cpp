@@ -98,7 +98,7 @@ std::string scene_to_toml(const Scene& scene, const ResolvedScene& r) {
   line("shininess", num(l.shininess));
 
   t += "\n[sampling]\n";
-  line("method", quoted(method_option_name(scene.method)));
+  line("method", quoted(method_name(scene.method)));
   line("fine_samples_per_voxel", num(scene.fine_samples_per_voxel));
   line("coarse_samples_per_voxel", num(scene.coarse_samples_per_voxel));
   line("preintegration", scene.preintegration ? "true" : "false");

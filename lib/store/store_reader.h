@@ -50,7 +50,8 @@ class StoreReader {
   StepSummary read_summary(size_t step) const;
   // Min and max of variable `variable` over every step, from the summary sections alone (a
   // few KiB per step): the renderer's automatic colour range, the same for every piece of a
-  // movie. Steps without a finite value (range 0, 0) count only when all are such.
+  // movie. Steps without a finite value (range 0, 0) count only when all are such; steps whose
+  // summary cannot be read are left out (logged), unless no step can be read.
   std::pair<float, float> value_range(size_t variable) const;
   // The values below which the fractions lo_fraction and hi_fraction of all of variable
   // `variable`'s values over every step lie, from the summaries' histograms: an automatic

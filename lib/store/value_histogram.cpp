@@ -39,8 +39,8 @@ std::vector<float> volume_histogram(const StepProduct& step, size_t variable, ui
   for (const AmrPatchView& p : v.patches) {
     const double cell = double(p.spacing.x) * double(p.spacing.y) * double(p.spacing.z);
     const uint64_t count = uint64_t(p.dims[0]) * uint64_t(p.dims[1]) * uint64_t(p.dims[2]);
-    for (uint64_t i = 0; i < count && p.offset + i < v.amr_values.size(); ++i)
-      add(v.amr_values[p.offset + i], cell);
+    for (uint64_t i = 0; i < count && p.sample_offset + i < v.amr_values.size(); ++i)
+      add(v.amr_values[p.sample_offset + i], cell);
   }
   std::vector<float> weights(bins);
   for (uint32_t i = 0; i < bins; ++i) weights[i] = static_cast<float>(sums[i]);
