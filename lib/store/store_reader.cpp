@@ -58,7 +58,8 @@ StoreReader StoreReader::open(const std::string& store_dir) {
            "{}: an unfinished store: chunks but no {} (hv-preprocess stopped before the end; "
            "--resume finishes it)",
            store_dir, kManifestName);
-    fail(ExitCode::invalid_input, "{}: not a store: the directory has no {} (hv-preprocess makes "
+    fail(ExitCode::invalid_input,
+         "{}: not a store: the directory has no {} (hv-preprocess makes "
          "a store from a series)",
          store_dir, kManifestName);
   }
@@ -116,29 +117,34 @@ StepSummary StoreReader::read_summary(size_t step) const {
   return decode_summary(chunk, state_->manifest.variables.size());
 }
 
+std::vector<StepSummary> StoreReader::readable_summaries(const std::string& what) const {
+  std::vector<StepSummary> summaries;
+  std::optional<Error> first_error;
+  for (size_t step = 0; step < step_count(); ++step) {
+    // A step that cannot be read fails its own frames later; the rest still count.
+    try {
+      summaries.push_back(read_summary(step));
+    } catch (const Error& e) {
+      spdlog::warn("{}: step {} left out: {}", what, step, e.what());
+      if (!first_error) first_error = e;
+    }
+  }
+  if (summaries.empty() && first_error) throw *first_error;  // no step could be read
+  return summaries;
+}
+
 std::pair<float, float> StoreReader::value_range(size_t variable) const {
   HV_CHECK(variable < state_->manifest.variables.size());
   bool any = false;
   float lo = 0.0f, hi = 0.0f;
-  std::optional<Error> first_error;
-  for (size_t step = 0; step < step_count(); ++step) {
-    // A step that cannot be read fails its own frames later; the range comes from the rest.
-    StepSummary summary;
-    try {
-      summary = read_summary(step);
-    } catch (const Error& e) {
-      spdlog::warn("value range of {}: step {} left out: {}",
-                   state_->manifest.variables[variable].name, step, e.what());
-      if (!first_error) first_error = e;
-      continue;
-    }
+  for (const StepSummary& summary :
+       readable_summaries("value range of " + state_->manifest.variables[variable].name)) {
     const StepSummaryVariable& v = summary.variables.at(variable);
     if (v.value_min == 0.0f && v.value_max == 0.0f) continue;  // no finite value
     lo = any ? std::min(lo, v.value_min) : v.value_min;
     hi = any ? std::max(hi, v.value_max) : v.value_max;
     any = true;
   }
-  if (!any && first_error) throw *first_error;  // no step could be read
   return {lo, hi};
 }
 
@@ -147,8 +153,9 @@ std::optional<std::pair<float, float>> StoreReader::value_quantiles(size_t varia
                                                                     double hi_fraction) const {
   HV_CHECK(variable < state_->manifest.variables.size());
   std::vector<ValueHistogram> histograms;
-  for (size_t step = 0; step < step_count(); ++step) {
-    ValueHistogram h = read_summary(step).variables.at(variable).histogram;
+  for (StepSummary& summary :
+       readable_summaries("value range of " + state_->manifest.variables[variable].name)) {
+    ValueHistogram& h = summary.variables.at(variable).histogram;
     if (h.empty()) return std::nullopt;  // a store written before the histograms
     histograms.push_back(std::move(h));
   }

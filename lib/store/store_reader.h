@@ -56,6 +56,7 @@ class StoreReader {
   // The values below which the fractions lo_fraction and hi_fraction of all of variable
   // `variable`'s values over every step lie, from the summaries' histograms: an automatic
   // range that one peak cannot flatten. Nothing for a store written before the histograms.
+  // Steps whose summary cannot be read are left out as for value_range.
   std::optional<std::pair<float, float>> value_quantiles(size_t variable, double lo_fraction,
                                                          double hi_fraction) const;
   // The bytes read_step(step, needs) reads from the chunk (the sections it needs, from the
@@ -72,6 +73,9 @@ class StoreReader {
   std::vector<StoreProblem> verify() const;
 
  private:
+  // The summaries of every step that can be read, the others logged as left out of `what`;
+  // throws the first error when none can be read.
+  std::vector<StepSummary> readable_summaries(const std::string& what) const;
   struct State;
   explicit StoreReader(std::shared_ptr<State> state) : state_(std::move(state)) {}
   StepProduct read_parts(size_t step, int variable, bool gradients, bool kd_stage2,
