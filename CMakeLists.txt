@@ -96,6 +96,11 @@ endfunction()
 
 configure_file(cmake/version.h.in ${PROJECT_BINARY_DIR}/generated/hv_version.h @ONLY)
 
+# The example scenes and colour map presets (ParaView's JSON) beside the tools after
+# cmake --install: P/share/hv/configs, laid out as configs/ so the scenes find their maps.
+include(GNUInstallDirs)
+install(DIRECTORY configs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/hv/configs)
+
 if(HV_FUZZ)
   # The harnesses compile the few lib/ sources they need themselves, sanitized.
   add_subdirectory(kernels)
