@@ -3,6 +3,7 @@
 // Its warped cells must not stop a run: preprocessing goes on with a warning naming them,
 // hv-inspect shows them, --strict-cells refuses them, and every block's split is conforming;
 // the three methods render it without walk-bound hits. A garbage mesh is still refused.
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -12,6 +13,7 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
+#include "image/image_output.h"
 #include "import/vtk_series.h"
 #include "mesh/cell_geometry.h"
 #include "mesh/tetrahedralize.h"
@@ -148,6 +150,27 @@ TEST_CASE("a GMSH series with warped cells preprocesses, inspects and renders", 
     for (const auto& frame : rendered["frames"]) {
       CHECK(frame["bound_hits"].get<uint64_t>() == 0);
       CHECK(frame["nan_samples"].get<uint64_t>() == 0);
+    }
+    CHECK(render.output.find("stopped at a walk bound") == std::string::npos);
+  }
+  // Single- and multi-pass against the reference: 40 dB at least (issue 16), with the blade
+  // roots taken from the blades' finer cells inside the hub block in all three.
+  for (const char* method : {"single", "multi"}) {
+    for (int frame = 0; frame < 2; ++frame) {
+      char name[64];
+      std::snprintf(name, sizeof name, ".%04d.exr", frame);
+      const LoadedImage got = read_image((dir / (std::string(method) + name)).string());
+      const LoadedImage want = read_image((dir / (std::string("reference") + name)).string());
+      REQUIRE(got.pixels.size() == want.pixels.size());
+      double sum = 0.0;
+      for (size_t i = 0; i < got.pixels.size(); ++i) {
+        const double d = double(got.pixels[i]) - double(want.pixels[i]);
+        sum += d * d;
+      }
+      const double rms = std::sqrt(sum / double(got.pixels.size()));
+      const double db = rms > 0.0 ? 20.0 * std::log10(1.0 / rms) : 200.0;
+      INFO("method " << method << ", frame " << frame << ": " << db << " dB");
+      CHECK(db >= 40.0);
     }
   }
 }

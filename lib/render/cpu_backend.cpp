@@ -50,13 +50,17 @@ class CpuLaunch {
     });
     return total.load();
   }
-  void add_bound_hits(uint64_t n) { bound_hits_ += n; }
+  void add_bound_hits(uint64_t n) {  // n rays stopped by the peel bound
+    bound_hits_ += n;
+    bound_rays_ += n;
+  }
   void add_pass() {}
 
   void finish() {
     image_.stats.nan_samples = nan_samples_.load();
     image_.stats.steps = steps_.load();
     image_.stats.bound_hits = bound_hits_.load();
+    image_.stats.bound_rays = bound_rays_.load();
     image_.stats.max_layers = max_layers_.load();
     image_.stats.rays = static_cast<uint64_t>(width_) * height_;
   }
@@ -79,7 +83,7 @@ class CpuLaunch {
   template <typename F>
   void tiles(const F& f) {
     parallel_for(0, tile_count(), [&](int64_t tile) {
-      uint64_t tile_nan = 0, tile_steps = 0, tile_bounds = 0;
+      uint64_t tile_nan = 0, tile_steps = 0, tile_bounds = 0, tile_bound_rays = 0;
       int32_t tile_layers = 0;
       for_tile(tile, [&](int px, int py, int64_t i) {
         PixelStats stats;
@@ -87,11 +91,13 @@ class CpuLaunch {
         tile_nan += stats.nan_samples;
         tile_steps += stats.steps;
         tile_bounds += stats.bound_hits;
+        tile_bound_rays += stats.bound_hits > 0 ? 1 : 0;
         tile_layers = std::max(tile_layers, static_cast<int32_t>(stats.layers));
       });
       nan_samples_ += tile_nan;
       steps_ += tile_steps;
       bound_hits_ += tile_bounds;
+      bound_rays_ += tile_bound_rays;
       int32_t seen = max_layers_.load();
       while (tile_layers > seen && !max_layers_.compare_exchange_weak(seen, tile_layers)) {
       }
@@ -101,7 +107,7 @@ class CpuLaunch {
   int width_, height_;
   FrameImage& image_;
   std::vector<MultiPassRay> rays_;
-  std::atomic<uint64_t> nan_samples_{0}, steps_{0}, bound_hits_{0};
+  std::atomic<uint64_t> nan_samples_{0}, steps_{0}, bound_hits_{0}, bound_rays_{0};
   std::atomic<int32_t> max_layers_{0};
 };
 

@@ -270,6 +270,12 @@ FrameLoopResult run_frame_loop(const Scene& scene, const FrameLoopOptions& optio
       FrameImage image = renderer.render(camera, *settings);
       record.render_ms = seconds_since(t0) * 1e3;
       record.render_stats = image.stats;
+      if (image.stats.bound_hits > 0) {
+        spdlog::warn(
+            "frame {}: {} ray(s) stopped at a walk bound ({} walk(s); the image may miss "
+            "parts of the volume there)",
+            frame, image.stats.bound_rays, image.stats.bound_hits);
+      }
       HV_CHECK(image.width == camera.width && image.height == camera.height);
 
       t0 = Clock::now();
@@ -315,7 +321,7 @@ void write_frame_stats(const std::string& path, const Scene& scene, const FrameL
   using nlohmann::json;
   json frames = json::array();
   json failed = json::array();
-  uint64_t bytes = 0, nan_samples = 0, rays = 0, bound_hits = 0;
+  uint64_t bytes = 0, nan_samples = 0, rays = 0, bound_hits = 0, bound_rays = 0;
   double render_ms = 0, load_ms = 0, write_ms = 0;
   double wait_ms = 0, cache_load_ms = 0;
   bool cached = false;
@@ -330,6 +336,7 @@ void write_frame_stats(const std::string& path, const Scene& scene, const FrameL
       entry["segments"] = f.render_stats.steps;
       entry["nan_samples"] = f.render_stats.nan_samples;
       entry["bound_hits"] = f.render_stats.bound_hits;
+      entry["bound_rays"] = f.render_stats.bound_rays;
       entry["max_layers"] = f.render_stats.max_layers;
       entry["renderer_ms"] = f.render_stats.ms;
     }
@@ -355,6 +362,7 @@ void write_frame_stats(const std::string& path, const Scene& scene, const FrameL
     nan_samples += f.render_stats.nan_samples;
     rays += f.render_stats.rays;
     bound_hits += f.render_stats.bound_hits;
+    bound_rays += f.render_stats.bound_rays;
     render_ms += f.render_ms;
     load_ms += f.load_ms;
     write_ms += f.write_ms;
@@ -385,6 +393,7 @@ void write_frame_stats(const std::string& path, const Scene& scene, const FrameL
         {"rays", rays},
         {"nan_samples", nan_samples},
         {"bound_hits", bound_hits},
+        {"bound_rays", bound_rays},
         {"wall_s", result.total_s}}},
       {"exit_code", static_cast<int>(result.exit_code())},
   };

@@ -57,6 +57,8 @@ struct FrameStats {
   uint64_t nan_samples = 0;  // samples/segments whose value was NaN or infinite (transparent)
   uint64_t steps = 0;        // integrated segments (AMR steps and tetrahedra crossed)
   uint64_t bound_hits = 0;   // walks stopped by their step bound (should stay 0)
+  uint64_t bound_rays = 0;   // rays with a bound hit (hv-render warns; a ray stopped by both
+                             // the peel bound and a walk's counts twice)
   uint64_t rays = 0;         // rays cast
   int32_t max_layers = 0;    // multi-pass: the most boundary layers one ray peeled
   double ms = 0.0;           // wall time of render()

@@ -248,6 +248,7 @@ class CudaBackend final : public Backend {
     image.stats.nan_samples = counters.nan_samples;
     image.stats.steps = counters.steps;
     image.stats.bound_hits = counters.bound_hits + launch.bound_hits;
+    image.stats.bound_rays = counters.bound_rays + launch.bound_hits;  // one per peel-bound ray
     image.stats.max_layers = static_cast<int32_t>(counters.max_layers);
     image.stats.rays = pixels;
   }

@@ -33,6 +33,7 @@ struct FrameCounters {
   unsigned long long nan_samples;
   unsigned long long steps;
   unsigned long long bound_hits;
+  unsigned long long bound_rays;  // pixels with a bound hit
   unsigned int max_layers;
   unsigned int counted;  // pixel_count_kernel: pixels whose pass returned true
 };
@@ -41,25 +42,28 @@ inline constexpr int kPixelBlockX = 16, kPixelBlockY = 8;
 
 // Sums the block's counters in shared memory, then once into the frame's.
 __device__ inline void add_counters(FrameCounters* counters, const PixelStats& st) {
-  __shared__ unsigned long long s_nan, s_steps, s_bounds;
+  __shared__ unsigned long long s_nan, s_steps, s_bounds, s_bound_rays;
   __shared__ unsigned int s_layers;
   const bool first = threadIdx.x == 0 && threadIdx.y == 0;
   if (first) {
     s_nan = 0;
     s_steps = 0;
     s_bounds = 0;
+    s_bound_rays = 0;
     s_layers = 0;
   }
   __syncthreads();
   if (st.nan_samples) atomicAdd(&s_nan, static_cast<unsigned long long>(st.nan_samples));
   if (st.steps) atomicAdd(&s_steps, static_cast<unsigned long long>(st.steps));
   if (st.bound_hits) atomicAdd(&s_bounds, static_cast<unsigned long long>(st.bound_hits));
+  if (st.bound_hits) atomicAdd(&s_bound_rays, 1ull);
   if (st.layers) atomicMax(&s_layers, st.layers);
   __syncthreads();
   if (first) {
     if (s_nan) atomicAdd(&counters->nan_samples, s_nan);
     if (s_steps) atomicAdd(&counters->steps, s_steps);
     if (s_bounds) atomicAdd(&counters->bound_hits, s_bounds);
+    if (s_bound_rays) atomicAdd(&counters->bound_rays, s_bound_rays);
     if (s_layers) atomicMax(&counters->max_layers, s_layers);
   }
 }
