@@ -94,6 +94,55 @@ HV_HOST_DEVICE inline Vec3f amr_gradient(const RenderParams& params, int32_t pat
   return g;
 }
 
+// The same central differences from one stencil where p and both neighbours along every axis
+// lie inside the sample grid (no clamping): there the difference of two trilinear samples one
+// spacing apart is the trilinear blend of the samples' own central differences, so the 32
+// values around p's cell give all three components (the six samples of amr_gradient read 48
+// with six times the addressing). Returns false elsewhere (amr_gradient then).
+HV_HOST_DEVICE inline bool amr_gradient_stencil(const StepView& step, const AmrPatchView& patch,
+                                                const Vec3f& p, Vec3f& gradient) {
+  int32_t base[3];
+  float frac[3];
+  for (int axis = 0; axis < 3; ++axis) {
+    const float f = (p[axis] - patch.origin[axis]) / patch.spacing[axis];
+    if (!(f >= 1.0f && f + 1.0f < static_cast<float>(patch.dims[axis] - 1))) return false;
+    base[axis] = static_cast<int32_t>(f);
+    frac[axis] = f - static_cast<float>(base[axis]);
+  }
+  const int64_t stride[3] = {1, patch.dims[0], int64_t(patch.dims[0]) * patch.dims[1]};
+  const float* v = step.amr_values.data() + patch.sample_offset + base[0] + base[1] * stride[1] +
+                   int64_t(base[2]) * stride[2];
+  for (int a = 0; a < 3; ++a) {
+    const int b = a == 0 ? 1 : 0, c = a == 2 ? 1 : 2;  // the two other axes
+    const int64_t sa = stride[a];
+    float sum = 0.0f;
+    for (int cb = 0; cb < 2; ++cb) {
+      for (int cc = 0; cc < 2; ++cc) {
+        const float w = (cb ? frac[b] : 1.0f - frac[b]) * (cc ? frac[c] : 1.0f - frac[c]);
+        const float* q = v + cb * stride[b] + cc * stride[c];
+        const float d0 = q[sa] - q[-sa];    // central difference at the cell's lower node
+        const float d1 = q[2 * sa] - q[0];  // and at its upper node
+        sum += w * (d0 + (d1 - d0) * frac[a]);
+      }
+    }
+    gradient[a] = sum / (2.0f * patch.spacing[a]);
+  }
+  return true;
+}
+
+// The gradient the ray march shades with: amr_gradient's central differences, from one stencil
+// where the linear storage allows (the CPU's); the texture storages, filtered in hardware, take
+// the six samples. (The reference integrator keeps amr_gradient.)
+template <AmrStorage S>
+HV_HOST_DEVICE inline Vec3f amr_march_gradient(const RenderParams& params, int32_t patch_id,
+                                               const Vec3f& p) {
+  if constexpr (S == AmrStorage::linear) {
+    Vec3f g;
+    if (amr_gradient_stencil(params.step, params.step.patches[patch_id], p, g)) return g;
+  }
+  return amr_gradient<S>(params, patch_id, p);
+}
+
 // Ray step inside a patch: its smallest spacing over the samples per voxel of its level
 // (coarse on level 0, fine on the finest level, linear in between).
 HV_HOST_DEVICE inline float amr_step(const RenderParams& params, const AmrPatchView& patch) {
@@ -106,6 +155,44 @@ HV_HOST_DEVICE inline float amr_step(const RenderParams& params, const AmrPatchV
   }
   const float h = min_of(patch.spacing.x, min_of(patch.spacing.y, patch.spacing.z));
   return h / max_of(spp, 1e-3f);
+}
+
+// Empty-space skipping (bricks: step_view.h, AmrRange): the brick of `patch` holding p and the
+// world box of the positions that belong to it (sides on the sample grid's border extend to
+// infinity: positions beyond clamp to the border). A position belongs to the brick of the cell
+// amr_sample_linear takes for it, so the value sampled there lies in that brick's range,
+// whatever the storage (hardware filtering blends the same eight values).
+struct AmrBrick {
+  AmrRange range;
+  Box3f box;
+};
+
+HV_HOST_DEVICE inline AmrBrick amr_brick_at(const StepView& step, int32_t patch_id,
+                                            const Vec3f& p) {
+  const AmrPatchView& patch = step.patches[patch_id];
+  int32_t brick[3], along[3];
+  AmrBrick out;
+  for (int axis = 0; axis < 3; ++axis) {
+    const int32_t n = patch.dims[axis];
+    along[axis] = amr_bricks_along(n);
+    float f = (p[axis] - patch.origin[axis]) / patch.spacing[axis];
+    f = clamp_to(f, 0.0f, static_cast<float>(n - 1));
+    int32_t i = static_cast<int32_t>(f);
+    if (i > n - 2) i = n - 2 < 0 ? 0 : n - 2;
+    const int32_t b = min_of(i / kAmrBrickCells, along[axis] - 1);
+    brick[axis] = b;
+    const float lo = static_cast<float>(b * kAmrBrickCells);
+    const float hi = static_cast<float>(min_of((b + 1) * kAmrBrickCells, n - 1));
+    out.box.lo[axis] = b == 0 ? -INFINITY : patch.origin[axis] + lo * patch.spacing[axis];
+    out.box.hi[axis] =
+        b == along[axis] - 1 ? INFINITY : patch.origin[axis] + hi * patch.spacing[axis];
+  }
+  const uint64_t index = step.brick_starts[patch_id] + static_cast<uint64_t>(brick[0]) +
+                         static_cast<uint64_t>(along[0]) *
+                             (static_cast<uint64_t>(brick[1]) +
+                              static_cast<uint64_t>(along[1]) * static_cast<uint64_t>(brick[2]));
+  out.range = step.brick_ranges[index];
+  return out;
 }
 
 // The patch of the KD leaf containing p, or -1 (outside the domain, or a leaf without AMR).

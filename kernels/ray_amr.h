@@ -29,13 +29,13 @@ struct LeafMarch {
   int32_t sh_prev_ready = 0;
 };
 
-// The shading terms of an AMR sample (its gradient is six more samples, so the march takes
-// them only for the ends of segments that can show).
+// The shading terms of an AMR sample (its gradient costs a 32-value stencil and the shading a
+// pow, so the march takes them only for the ends of segments that can show).
 template <AmrStorage S>
 HV_HOST_DEVICE inline ShadeTerms amr_shade(const RenderParams& params, int32_t patch,
                                            const Vec3f& p, const Vec3f& ray_dir) {
   if (params.shade.enabled == 0) return ShadeTerms{};
-  return shade_terms(params.shade, amr_gradient<S>(params, patch, p), ray_dir);
+  return shade_terms(params.shade, amr_march_gradient<S>(params, patch, p), ray_dir);
 }
 
 // The previous sample's shading terms, computed now if the march skipped them.
@@ -67,6 +67,10 @@ HV_HOST_DEVICE inline LeafMarch march_leaf(const RenderParams& params, const Ray
   // Without a patch the samples only probe for the grid: at least four per leaf crossing.
   const float dt = m.patch >= 0 ? amr_step(params, step.patches[m.patch])
                                 : min_of(params.empty_step, 0.25f * (t_far - t_near));
+  // Sample k lies at t_near + k dt (the last one at t_far), so that a skip lands on a sample
+  // the march would have taken.
+  const bool skipping = m.patch >= 0 && start_tet < 0 && !step.brick_starts.empty();
+  int32_t k = 0;
   float t = t_near;
   for (int32_t n = 0; n < params.max_walk_steps; ++n) {
     const Vec3f p = ray.origin + ray.dir * t;
@@ -100,10 +104,30 @@ HV_HOST_DEVICE inline LeafMarch march_leaf(const RenderParams& params, const Ray
       m.s_prev = s;
       m.sh_prev = sh;
       m.sh_prev_ready = sh_ready;
+      // Empty-space skipping: in a brick whose whole value range is clear every segment
+      // between samples inside it is clear, so the march goes on from the last sample in it
+      // (kept at a hundredth of a step or more from the brick's side). The segment from here to
+      // there is clear by its ends, so the image is the same as without the skip. Only a
+      // clear sample can lie in a clear brick, so only those look their brick up.
+      if (skipping && t < t_far && segment_clear(params.tf, s, s)) {
+        const AmrBrick brick = amr_brick_at(step, m.patch, p);
+        float t_in = t, t_out = INFINITY;
+        if (segment_clear(params.tf, brick.range.lo, brick.range.hi) &&
+            clip_ray_to_box(ray, brick.box, t_in, t_out)) {
+          // The margin also covers the rounding of t and p (a few ulps of t_out).
+          // A brick unbounded along the ray holds the rest of the leaf.
+          const float margin = 0.01f + 1e-6f * std::fabs(t_out) / dt;
+          const float last = t_out < 3.0e38f ? std::floor((t_out - t_near) / dt - margin) : 2.0e9f;
+          if (last > static_cast<float>(k) + 1.0f) {
+            k = last < 2.0e9f ? static_cast<int32_t>(last) - 1 : 2000000000;
+          }
+        }
+      }
     }
     if (t >= t_far) return m;
-    const float next = min_of(t + dt, t_far);
-    t = next > t ? next : t_far;  // a step below float resolution ends the leaf
+    ++k;
+    const float next = t_near + static_cast<float>(k) * dt;
+    t = next > t && next < t_far ? next : t_far;  // a step below float resolution ends the leaf
   }
   ++stats.bound_hits;
   return m;

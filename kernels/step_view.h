@@ -75,6 +75,25 @@ struct AmrPatchView {
 static_assert(std::is_trivially_copyable_v<AmrPatchView>);
 static_assert(sizeof(AmrPatchView) == 72);
 
+// Bricks for empty-space skipping: each AMR patch's cells are grouped in bricks of
+// kAmrBrickCells^3 (fewer at the patch's far sides), x fastest; brick b along an axis holds the
+// samples b * kAmrBrickCells .. (b + 1) * kAmrBrickCells (the last one: to the grid's end), so a
+// sample on a side belongs to both bricks. AmrRange is the range of a brick's samples: every
+// trilinear value inside it lies in [lo, hi] (a brick holding a non-finite sample has
+// lo = -inf, hi = +inf). kernels/amr_sample.h (amr_brick_at) finds a position's brick;
+// store/host_step.h (make_amr_bricks) makes them.
+constexpr int32_t kAmrBrickCells = 4;
+
+// Bricks along an axis of `samples` samples.
+HV_HOST_DEVICE constexpr int32_t amr_bricks_along(int32_t samples) {
+  return samples > 1 ? (samples - 1 + kAmrBrickCells - 1) / kAmrBrickCells : 1;
+}
+
+struct AmrRange {
+  float lo, hi;
+};
+static_assert(sizeof(AmrRange) == 8);
+
 // The arrays of a step, in layout order, as X(name, element type). This list is the only one:
 // StepView's spans, StepArrays' vectors (a step built in code), the packed layout of a HostStep
 // (lib/store/host_step.h: one buffer valid in host memory and, copied whole, on the device) and
@@ -90,6 +109,8 @@ static_assert(sizeof(AmrPatchView) == 72);
 //   patches           off-body grid: the AMR patches
 //   amr_values        their samples (AmrPatchView::offset indexes them)
 //   kd_nodes          the hybrid KD-tree (stage 1, and stage 2 when the scene needs it)
+//   brick_starts      per patch, its first brick in brick_ranges (empty: no bricks, no skipping)
+//   brick_ranges      value range per brick of kAmrBrickCells^3 cells (empty-space skipping)
 #define HV_STEP_ARRAYS(X)       \
   X(vertices, Vec3f)            \
   X(tets, Tet)                  \
@@ -100,7 +121,9 @@ static_assert(sizeof(AmrPatchView) == 72);
   X(boundary, BoundaryTriangle) \
   X(patches, AmrPatchView)      \
   X(amr_values, float)          \
-  X(kd_nodes, KdNode)
+  X(kd_nodes, KdNode)           \
+  X(brick_starts, uint32_t)     \
+  X(brick_ranges, AmrRange)
 
 // Each array's index in the list (step_array::tets == 1), for tables indexed by array.
 namespace step_array {

@@ -185,6 +185,7 @@ inline void build_kd(StepArrays& step, int leaf_cells = 8) {
       build_kd_stage2(stage1, make_span(step.vertices), make_span(step.tets), leaf_cells);
   step.kd_nodes = combine_kd_stages(stage1, stage2);
   step.domain = stage1.domain;
+  fill_amr_bricks(step);
 }
 
 // A transfer function of `n` entries over [lo, hi] from per-value colour and extinction.

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "kernels/amr_sample.h"
 #include "render/backend.h"
 #include "render_fixtures.h"
 
@@ -329,8 +330,12 @@ TEST_CASE("skipping the shading of clear AMR segments changes no pixel", "[rende
       REQUIRE(frame.params.tf.clear_above == 16.0f);  // entries 16..20: values from 0.8
       FrameImage skipped, shaded;
       const std::unique_ptr<Backend> cpu = make_cpu_backend({});
-      cpu->render(frame.params, method, skipped);
-      RenderParams every = frame.params;
+      // Without bricks: their skipping (tested below) would take fewer steps.
+      RenderParams params = frame.params;
+      params.step.brick_starts = {};
+      params.step.brick_ranges = {};
+      cpu->render(params, method, skipped);
+      RenderParams every = params;
       every.tf.clear_below = TfView{}.clear_below;
       every.tf.clear_above = TfView{}.clear_above;
       cpu->render(every, method, shaded);
@@ -348,6 +353,122 @@ TEST_CASE("skipping the shading of clear AMR segments changes no pixel", "[rende
       CHECK(differ == 0);
       CHECK(covered > skipped.rgba.size() / 10);  // the clear ranges are not all there is
       CHECK(skipped.stats.steps == shaded.stats.steps);
+    }
+  }
+}
+
+TEST_CASE("AMR bricks bound every value sampled inside them; a NaN makes a brick unskippable",
+          "[render][methods]") {
+  StepArrays step = hybrid_fixture(2);
+  REQUIRE(step.brick_starts.size() == step.patches.size());
+  const AmrPatchView& patch = step.patches[1];
+  uint64_t expected = 0;
+  for (const AmrPatchView& p : step.patches)
+    expected += uint64_t(amr_bricks_along(p.dims[0])) * amr_bricks_along(p.dims[1]) *
+                amr_bricks_along(p.dims[2]);
+  REQUIRE(step.brick_ranges.size() == expected);
+  const StepView view = step.view();
+  // Positions over (and beyond) the patch's sample grid, on brick sides included.
+  size_t checked = 0;
+  const Vec3f lo = patch.origin - patch.spacing,
+              hi = patch.origin +
+                   Vec3f{float(patch.dims[0]), float(patch.dims[1]), float(patch.dims[2])} *
+                       patch.spacing.x;
+  for (int k = 0; k <= 40; ++k)
+    for (int j = 0; j <= 40; ++j)
+      for (int i = 0; i <= 40; ++i) {
+        const Vec3f p = lo + (hi - lo) * Vec3f{i / 40.0f, j / 40.0f, k / 40.0f};
+        const float s = amr_sample_linear(view, patch, p);
+        const AmrBrick brick = amr_brick_at(view, 1, p);
+        CHECK(brick.box.contains(p));
+        // (within the lerps' rounding)
+        if (!(s >= brick.range.lo - 1e-6f && s <= brick.range.hi + 1e-6f))
+          FAIL_CHECK("value " << s << " outside its brick [" << brick.range.lo << ", "
+                              << brick.range.hi << "]");
+        ++checked;
+      }
+  CHECK(checked == 41 * 41 * 41);
+  // A NaN sample: the bricks holding it (up to eight, on a corner) span everything.
+  const int32_t i = 4, j = 4, k = 4;  // on the sides of bricks 0 and 1 along every axis
+  step.amr_values[patch.sample_offset + i + patch.dims[0] * (j + patch.dims[1] * k)] = NAN;
+  fill_amr_bricks(step);
+  int unbounded = 0;
+  for (uint32_t b = step.brick_starts[1]; b < step.brick_ranges.size(); ++b)
+    if (std::isinf(step.brick_ranges[b].lo) && std::isinf(step.brick_ranges[b].hi)) ++unbounded;
+  CHECK(unbounded == 8);
+}
+
+TEST_CASE("the march's stencil gradient equals the six-sample central differences",
+          "[render][methods]") {
+  const StepArrays step = hybrid_fixture(2);
+  RenderParams params;
+  params.step = step.view();
+  size_t stencil = 0, fallback = 0;
+  for (int32_t patch_id = 0; patch_id < 2; ++patch_id) {
+    const AmrPatchView& patch = step.patches[patch_id];
+    const Vec3f lo = patch.bounds.lo - patch.spacing * 2.0f,
+                hi = patch.bounds.hi + patch.spacing * 2.0f;
+    for (int k = 0; k <= 23; ++k)
+      for (int j = 0; j <= 23; ++j)
+        for (int i = 0; i <= 23; ++i) {
+          const Vec3f p = lo + (hi - lo) * Vec3f{i / 23.0f, j / 23.0f, k / 23.0f};
+          const Vec3f six = amr_gradient<AmrStorage::linear>(params, patch_id, p);
+          Vec3f g;
+          if (amr_gradient_stencil(params.step, patch, p, g)) {
+            ++stencil;
+            for (int a = 0; a < 3; ++a)
+              if (!(std::fabs(g[a] - six[a]) <= 1e-4f * (1.0f + std::fabs(six[a]))))
+                FAIL_CHECK("axis " << a << ": stencil " << g[a] << ", six samples " << six[a]);
+          } else {
+            ++fallback;
+          }
+          const Vec3f used = amr_march_gradient<AmrStorage::linear>(params, patch_id, p);
+          CHECK(length(used - six) <= 1e-4f * (1.0f + length(six)));
+        }
+  }
+  CHECK(stencil > 10000);  // most positions are inside
+  CHECK(fallback > 1000);  // the border ones fall back
+}
+
+TEST_CASE("empty-space skipping over clear AMR bricks changes no pixel and saves steps",
+          "[render][methods]") {
+  // Zero extinction below 0.45 and above 0.65: the AMR march jumps over bricks whose values all
+  // lie there. Against the same frame without bricks (every step taken), every pixel and depth
+  // must be bit-identical, with fewer steps.
+  const StepArrays step = hybrid_fixture(2);
+  RenderSettings settings = settings_for(Method::multi_pass, 0.0f, 1.0f, 21, [](float s) {
+    const float w = s < 0.45f || s > 0.65f ? 0.0f : 3.0f * (s - 0.4f);
+    return Vec4f{s, 1.0f - s, 0.5f, w};
+  });
+  for (const bool light : {false, true}) {
+    settings.lighting.enabled = light;
+    for (const Method method : {Method::multi_pass, Method::single_pass}) {
+      settings.method = method;
+      Renderer renderer;
+      renderer.set_step(step.view());
+      const PreparedFrame frame = renderer.prepare(hybrid_camera(48), settings);
+      FrameImage skipped, full;
+      const std::unique_ptr<Backend> cpu = make_cpu_backend({});
+      cpu->render(frame.params, method, skipped);
+      RenderParams every = frame.params;
+      every.step.brick_starts = {};
+      every.step.brick_ranges = {};
+      cpu->render(every, method, full);
+      REQUIRE(skipped.rgba.size() == full.rgba.size());
+      size_t covered = 0, differ = 0;
+      for (size_t p = 0; p < skipped.rgba.size(); ++p) {
+        const Vec4f a = skipped.rgba[p], b = full.rgba[p];
+        if (a.x != b.x || a.y != b.y || a.z != b.z || a.w != b.w ||
+            !(skipped.depth[p] == full.depth[p] ||
+              (std::isinf(skipped.depth[p]) && std::isinf(full.depth[p]))))
+          ++differ;
+        if (a.w > 0.05f) ++covered;
+      }
+      INFO(method_name(method) << (light ? " lit" : " unlit") << ": steps " << skipped.stats.steps
+                               << " against " << full.stats.steps);
+      CHECK(differ == 0);
+      CHECK(covered > skipped.rgba.size() / 10);
+      CHECK(double(skipped.stats.steps) < 0.9 * double(full.stats.steps));
     }
   }
 }

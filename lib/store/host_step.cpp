@@ -1,5 +1,7 @@
 #include "store/host_step.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <type_traits>
 
@@ -120,6 +122,64 @@ StepArrays unpack(const HostStep& step) {
   HV_STEP_ARRAYS(HV_STEP_UNPACK)
 #undef HV_STEP_UNPACK
   return arrays;
+}
+
+AmrBricks make_amr_bricks(Span<const AmrPatchView> patches, Span<const float> values) {
+  AmrBricks out;
+  out.starts.reserve(patches.size());
+  for (const AmrPatchView& patch : patches) {
+    HV_CHECK_MSG(out.ranges.size() <= UINT32_MAX, "{} AMR bricks do not fit 32-bit starts",
+                 out.ranges.size());
+    out.starts.push_back(static_cast<uint32_t>(out.ranges.size()));
+    int32_t along[3];
+    for (int axis = 0; axis < 3; ++axis) along[axis] = amr_bricks_along(patch.dims[axis]);
+    const uint64_t first = out.ranges.size();
+    out.ranges.resize(first + uint64_t(along[0]) * along[1] * along[2],
+                      AmrRange{INFINITY, -INFINITY});
+    const uint64_t nx = uint64_t(patch.dims[0]), ny = uint64_t(patch.dims[1]);
+    HV_CHECK(patch.sample_offset + nx * ny * uint64_t(patch.dims[2]) <= values.size());
+    // A sample on a brick's side belongs to both bricks (the trilinear cells on either side
+    // blend it): each sample goes into every brick whose closed sample range holds it.
+    for (int32_t k = 0; k < patch.dims[2]; ++k) {
+      for (int32_t j = 0; j < patch.dims[1]; ++j) {
+        const float* row = values.data() + patch.sample_offset + nx * (uint64_t(j) + ny * k);
+        for (int32_t i = 0; i < patch.dims[0]; ++i) {
+          const float v = row[i];
+          const bool finite = std::isfinite(v);
+          const int32_t idx[3] = {i, j, k};
+          int32_t lo[3], hi[3];
+          for (int axis = 0; axis < 3; ++axis) {
+            // Brick b holds samples b*B .. (b+1)*B (the last brick: up to the grid's end).
+            const int32_t last = along[axis] - 1;
+            hi[axis] = std::min(idx[axis] / kAmrBrickCells, last);
+            lo[axis] = idx[axis] % kAmrBrickCells == 0 && idx[axis] > 0
+                           ? std::min(idx[axis] / kAmrBrickCells - 1, last)
+                           : hi[axis];
+          }
+          for (int32_t bz = lo[2]; bz <= hi[2]; ++bz)
+            for (int32_t by = lo[1]; by <= hi[1]; ++by)
+              for (int32_t bx = lo[0]; bx <= hi[0]; ++bx) {
+                AmrRange& r =
+                    out.ranges[first + bx + uint64_t(along[0]) * (by + uint64_t(along[1]) * bz)];
+                if (finite) {
+                  r.lo = std::min(r.lo, v);
+                  r.hi = std::max(r.hi, v);
+                } else {
+                  r.lo = -INFINITY;
+                  r.hi = INFINITY;
+                }
+              }
+        }
+      }
+    }
+  }
+  return out;
+}
+
+void fill_amr_bricks(StepArrays& step) {
+  AmrBricks bricks = make_amr_bricks(make_span(step.patches), make_span(step.amr_values));
+  step.brick_starts = std::move(bricks.starts);
+  step.brick_ranges = std::move(bricks.ranges);
 }
 
 }  // namespace hv

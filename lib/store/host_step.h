@@ -92,6 +92,17 @@ class HostStep : public StepIdentity, public StepScalars {
   PinnedBuffer buffer_;
 };
 
+// The bricks of empty-space skipping (kernels/amr_sample.h, amr_brick_at) of these patches over
+// their samples: per patch its first brick, per brick the range of its samples (lo = -inf,
+// hi = +inf where one is not finite). Every reader and builder of a step with AMR fills them.
+struct AmrBricks {
+  std::vector<uint32_t> starts;
+  std::vector<AmrRange> ranges;
+};
+AmrBricks make_amr_bricks(Span<const AmrPatchView> patches, Span<const float> values);
+// Fills step.brick_starts and step.brick_ranges from its patches and samples.
+void fill_amr_bricks(StepArrays& step);
+
 // The packed copy of a step built in code, its identity and scalars included, and back.
 HostStep pack(const StepArrays& step, bool page_locked = false);
 StepArrays unpack(const HostStep& step);

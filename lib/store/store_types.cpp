@@ -46,6 +46,9 @@ HostStep assemble_host_step(const StepProduct& product, size_t variable,
   shape.patches = make_span(var.patches);
   shape.amr_values = make_span(var.amr_values);
   shape.kd_nodes = make_span(kd_nodes);
+  const AmrBricks bricks = make_amr_bricks(make_span(var.patches), make_span(var.amr_values));
+  shape.brick_starts = make_span(bricks.starts);
+  shape.brick_ranges = make_span(bricks.ranges);
   HostStep step = HostStep::allocate(counts_of(shape), page_locked);
   step.step_index = product.step;
   step.time = product.time;
@@ -65,6 +68,8 @@ HostStep assemble_host_step(const StepProduct& product, size_t variable,
   copy(out.patches, shape.patches);
   copy(out.amr_values, shape.amr_values);
   copy(out.kd_nodes, shape.kd_nodes);
+  copy(out.brick_starts, shape.brick_starts);
+  copy(out.brick_ranges, shape.brick_ranges);
   // Block-local ids become global: vertices and tets of block b follow those of blocks 0..b-1.
   uint64_t vertex_at = 0, tet_at = 0, boundary_at = 0;
   for (size_t b = 0; b < product.blocks.size(); ++b) {
