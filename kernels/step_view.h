@@ -107,7 +107,7 @@ static_assert(sizeof(AmrRange) == 8);
 //   vertex_gradients  its gradient at each vertex; empty when shading is off
 //   boundary          boundary triangles of every block (multi-pass peels them)
 //   patches           off-body grid: the AMR patches
-//   amr_values        their samples (AmrPatchView::offset indexes them)
+//   amr_values        their samples (AmrPatchView::sample_offset indexes them)
 //   kd_nodes          the hybrid KD-tree (stage 1, and stage 2 when the scene needs it)
 //   brick_starts      per patch, its first brick in brick_ranges (empty: no bricks, no skipping)
 //   brick_ranges      value range per brick of kAmrBrickCells^3 cells (empty-space skipping)
