@@ -6,6 +6,7 @@
 #include <vector>
 
 #include <catch2/catch.hpp>
+#include <unistd.h>
 
 #include "image/image_output.h"
 #include "tool_run.h"
@@ -16,11 +17,12 @@ using hv::test::ToolRun;
 
 namespace {
 
-// The demo store, made once per test run.
+// The demo store, made once per process (ctest runs the test cases of this file in parallel
+// processes: each makes its own).
 std::string demo_store() {
   static std::string store;
   if (!store.empty()) return store;
-  const fs::path dir = hv::test::fresh_dir("configs_demo");
+  const fs::path dir = hv::test::fresh_dir("configs_demo_" + std::to_string(::getpid()));
   const ToolRun synth = run_tool("hv-synth", "--case turbine --size tiny --steps 2 --progress "
                                              "never -q -o " + (dir / "series").string());
   REQUIRE(synth.code == 0);
