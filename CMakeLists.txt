@@ -95,6 +95,13 @@ function(hv_library name dir)
 endfunction()
 
 configure_file(cmake/version.h.in ${PROJECT_BINARY_DIR}/generated/hv_version.h @ONLY)
+# The colour map presets (configs/colormaps/paraview_presets.json) compiled into hv_render, so
+# that transfer_function.colormap_name works without the file beside the binary.
+set(_hv_presets ${PROJECT_SOURCE_DIR}/configs/colormaps/paraview_presets.json)
+file(READ ${_hv_presets} HV_COLORMAP_PRESETS_JSON)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${_hv_presets})
+configure_file(cmake/colormap_presets.cpp.in ${PROJECT_BINARY_DIR}/generated/colormap_presets_json.cpp
+               @ONLY)
 
 # The example scenes and colour map presets (ParaView's JSON) beside the tools after
 # cmake --install: P/share/hv/configs, laid out as configs/ so the scenes find their maps.

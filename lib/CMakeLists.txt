@@ -69,11 +69,5 @@ if(HV_HAVE_CUDA)
   target_compile_definitions(hv_render PUBLIC HV_WITH_CUDA=1)
 endif()
 
-# The colour map presets (configs/colormaps/paraview_presets.json) compiled into hv_render, so
-# that transfer_function.colormap_name works without the file beside the binary.
-set(_hv_presets ${PROJECT_SOURCE_DIR}/configs/colormaps/paraview_presets.json)
-file(READ ${_hv_presets} HV_COLORMAP_PRESETS_JSON)
-set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${_hv_presets})
-configure_file(${PROJECT_SOURCE_DIR}/cmake/colormap_presets.cpp.in
-               ${PROJECT_BINARY_DIR}/generated/colormap_presets_json.cpp @ONLY)
+# The colour map presets, generated at the top level (the fuzz build compiles them too).
 target_sources(hv_render PRIVATE ${PROJECT_BINARY_DIR}/generated/colormap_presets_json.cpp)

@@ -9,11 +9,12 @@ set(_fuzz_sources
   core/atomic_file core/error core/parallel core/parse core/process_identity
   mesh/cell_geometry mesh/cell_orientation mesh/cell_adjacency mesh/cell_types mesh/cell_to_point mesh/hybrid_step
   store/chunk_io store/host_step store/manifest store/pinned_buffer store/store_delta
-  store/store_sections store/store_types store/store_validate
+  store/store_sections store/store_types store/store_validate store/value_histogram
   import/vtk_xml_scan import/vtk_series import/vtk_read import/field_tools
   import/cgns_elements import/cgns_file_check import/cgns_layout import/cgns_library
   import/cgns_mesh import/cgns_read import/amrex_plotfile
-  render/scene render/colormap render/camera_path render/transfer_function render/render_options
+  render/scene render/scene_toml render/scene_overrides render/colormap render/colormap_presets
+  render/camera_path render/transfer_function render/render_options core/suggest
   kdtree/kd_stage2
   image/srgb)
 list(TRANSFORM _fuzz_sources PREPEND ${PROJECT_SOURCE_DIR}/lib/)
@@ -24,7 +25,8 @@ find_library(HV_CGNS_LIB cgns REQUIRED)
 
 set(_fuzz_flags -fsanitize=address,undefined -fno-sanitize-recover=undefined
                 -fno-omit-frame-pointer -g -O1 -D_GLIBCXX_ASSERTIONS)
-add_library(hv_fuzz_lib STATIC ${_fuzz_sources} fuzz_common.cpp)
+add_library(hv_fuzz_lib STATIC ${_fuzz_sources} fuzz_common.cpp
+            ${PROJECT_BINARY_DIR}/generated/colormap_presets_json.cpp)
 target_compile_options(hv_fuzz_lib PUBLIC ${_fuzz_flags} -fsanitize=fuzzer-no-link)
 target_include_directories(hv_fuzz_lib PUBLIC ${PROJECT_SOURCE_DIR}/lib ${PROJECT_SOURCE_DIR}
   ${PROJECT_SOURCE_DIR}/tests ${PROJECT_BINARY_DIR}/generated)
