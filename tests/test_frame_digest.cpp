@@ -8,11 +8,12 @@
 #include <string>
 #include <vector>
 
-#include <catch2/catch.hpp>
 #include <fmt/format.h>
+#include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "frame_loop_fixture.h"
 #include "image/image_output.h"
 #include "render/frame_digest.h"
 #include "render/frame_loop.h"
@@ -27,6 +28,9 @@ using Catch::Contains;
 using hv::test::fresh_dir;
 using hv::test::run_tool;
 using hv::test::ToolRun;
+
+using hv::test::loop_options;
+using hv::test::tiny_scene;
 
 namespace {
 
@@ -59,25 +63,12 @@ DirectStepSource painted_steps() {
   });
 }
 
-Scene small_scene() {
-  Scene scene;
-  scene.width = 8;
-  scene.height = 6;
-  scene.camera.position = Vec3f{5, 0, 0};
-  scene.camera.focal_point = Vec3f{0, 0, 0};
-  return scene;
-}
-
 FrameLoopOptions loop_into(const fs::path& dir, std::vector<int64_t> schedule) {
-  FrameLoopOptions options;
-  options.output_pattern = (dir / "f.%04d.exr").string();
+  FrameLoopOptions options = loop_options(dir, "f.%04d.exr", std::move(schedule));
   options.png = true;
-  options.schedule = std::move(schedule);
   options.step_times = {0.0, 0.5, 1.0};
   options.step_data = {"aa", "bb", "cc"};
   options.store_identity = "store-1";
-  options.domain.extend(Vec3f{-1, -1, -1});
-  options.domain.extend(Vec3f{1, 1, 1});
   options.field = "p";
   options.data_range = ScalarRange{0.0f, 2.0f};
   options.progress = "never";
@@ -112,7 +103,7 @@ TEST_CASE("the frames flag is one range of output frames; shards are contiguous 
 TEST_CASE("a rerun keeps frames whose digest matches and re-renders the others, saying why",
           "[render_app][digest]") {
   const fs::path dir = fresh_dir("digest_rerun");
-  Scene scene = small_scene();
+  Scene scene = tiny_scene();
   const FrameLoopOptions options = loop_into(dir, {0, 1, 2, 0});
   int renders = 0;
   FrameLoopResult first = run(scene, options, &renders);
@@ -177,7 +168,7 @@ TEST_CASE("a rerun keeps frames whose digest matches and re-renders the others, 
 
 TEST_CASE("what does not change pixels stays out of the digest", "[render_app][digest]") {
   const fs::path dir = fresh_dir("digest_invariant");
-  Scene scene = small_scene();
+  Scene scene = tiny_scene();
   FrameLoopOptions options = loop_into(dir, {0, 1, 2});
   const RunPlan base = plan_frames(scene, options);
   // A longer movie, another frame rate with a fixed camera, another scene file name, a PNG
@@ -211,8 +202,8 @@ TEST_CASE("what does not change pixels stays out of the digest", "[render_app][d
 }
 
 TEST_CASE("recipe differences name the parts that changed", "[render_app][digest]") {
-  const nlohmann::json a = {{"hv", "0.1"}, {"image", {{"size", {8, 6}}, {"background", 0}}},
-                            {"camera", {{"origin", 1}}}};
+  const nlohmann::json a = {
+      {"hv", "0.1"}, {"image", {{"size", {8, 6}}, {"background", 0}}}, {"camera", {{"origin", 1}}}};
   nlohmann::json b = a;
   CHECK(recipe_differences(a, b).empty());
   b["image"]["size"] = {9, 6};
@@ -240,8 +231,9 @@ TEST_CASE("hv-render --frames 3-5 writes exactly frames 3, 4 and 5", "[render_ap
   std::sort(names.begin(), names.end());
   CHECK(names == std::vector<std::string>{"f.0003.png", "f.0004.png", "f.0005.png"});
   // Frame i shows step i mod 3 of the movie, whatever the range.
-  CHECK(nlohmann::json::parse(read_image_text((frames / "f.0004.png").string()).at(kRecipeKey))
-            ["step"]["index"] == 1);
+  CHECK(nlohmann::json::parse(
+            read_image_text((frames / "f.0004.png").string()).at(kRecipeKey))["step"]["index"] ==
+        1);
 }
 
 TEST_CASE("pieces of a movie rendered apart equal one whole run, and repeats stay",
@@ -253,8 +245,10 @@ TEST_CASE("pieces of a movie rendered apart equal one whole run, and repeats sta
   const std::string common = store + " --size 16x12 --steps 2,0,0,1 --progress never";
   const ToolRun whole = run_tool("hv-render", common + " -o " + (dir / "w.%02d.exr").string());
   REQUIRE(whole.code == 0);
-  const ToolRun a = run_tool("hv-render", common + " --frames 0-1 -o " + (dir / "p.%02d.exr").string());
-  const ToolRun b = run_tool("hv-render", common + " --frames 2- -o " + (dir / "p.%02d.exr").string());
+  const ToolRun a =
+      run_tool("hv-render", common + " --frames 0-1 -o " + (dir / "p.%02d.exr").string());
+  const ToolRun b =
+      run_tool("hv-render", common + " --frames 2- -o " + (dir / "p.%02d.exr").string());
   REQUIRE(a.code == 0);
   REQUIRE(b.code == 0);
   const int64_t steps[4] = {2, 0, 0, 1};

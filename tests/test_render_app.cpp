@@ -13,12 +13,16 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "frame_loop_fixture.h"
 #include "image/image_output.h"
 #include "render/frame_loop.h"
 #include "tool_run.h"
 
 using namespace hv;
 namespace fs = std::filesystem;
+
+using hv::test::loop_options;
+using hv::test::tiny_scene;
 
 namespace {
 
@@ -63,23 +67,10 @@ class RecordingRenderer final : public FrameRenderer {
   float offset = 0.0f;
 };
 
-Scene tiny_scene() {
-  Scene scene;
-  scene.width = 8;
-  scene.height = 6;
-  scene.camera.position = Vec3f{5, 0, 0};
-  scene.camera.focal_point = Vec3f{0, 0, 0};
-  return scene;
-}
-
 FrameLoopOptions options_for(const fs::path& dir, std::vector<int64_t> schedule) {
-  FrameLoopOptions options;
-  options.output_pattern = (dir / "f.%04d.exr").string();
+  FrameLoopOptions options = loop_options(dir, "f.%04d.exr", std::move(schedule));
   options.png = true;
-  options.schedule = std::move(schedule);
   options.step_times = {0.0, 0.5, 1.0, 1.5};
-  options.domain.extend(Vec3f{-1, -1, -1});
-  options.domain.extend(Vec3f{1, 1, 1});
   options.field = std::string("p");
   options.data_range = ScalarRange{0.0f, 1.0f};  // step 0's (make_step)
   options.progress = "never";

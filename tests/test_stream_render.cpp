@@ -12,15 +12,19 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
+#include "core/interrupt.h"
+#include "frame_loop_fixture.h"
 #include "render/cached_step_source.h"
 #include "render/frame_loop.h"
-#include "core/interrupt.h"
 #include "test_stream_fakes.h"
 #include "tool_run.h"
 
 using namespace hv;
 using hv::test::fresh_dir;
 namespace fs = std::filesystem;
+
+using hv::test::loop_options;
+using hv::test::tiny_scene;
 
 namespace {
 
@@ -58,21 +62,8 @@ class StepPainter final : public FrameRenderer {
   float current_ = -1.0f;
 };
 
-Scene tiny_scene() {
-  Scene scene;
-  scene.width = 8;
-  scene.height = 6;
-  scene.camera.position = Vec3f{5, 0, 0};
-  scene.camera.focal_point = Vec3f{0, 0, 0};
-  return scene;
-}
-
 FrameLoopOptions options_for(const fs::path& dir, std::vector<int64_t> schedule) {
-  FrameLoopOptions options;
-  options.output_pattern = (dir / "f.%04d.png").string();
-  options.schedule = std::move(schedule);
-  options.domain.extend(Vec3f{-1, -1, -1});
-  options.domain.extend(Vec3f{1, 1, 1});
+  FrameLoopOptions options = loop_options(dir, "f.%04d.png", std::move(schedule));
   options.field = "pressure";
   options.data_range = ScalarRange{0.0f, 1.0f};
   options.progress = "never";
