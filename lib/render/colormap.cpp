@@ -246,7 +246,7 @@ ColorMap parse_paraview_colormap(const std::string& json_text, const std::string
   nlohmann::json doc;
   try {
     doc = nlohmann::json::parse(json_text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // parse errors, and numbers out of range
     fail(ExitCode::usage, "{}: not valid JSON: {}", source, e.what());
   }
   if (doc.is_object()) doc = nlohmann::json::array({doc});
