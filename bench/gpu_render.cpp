@@ -15,9 +15,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "tests/fixtures/cuda_render_fixture.h"
 #include "image_error.h"
 #include "render/cuda_device.h"
+#include "tests/fixtures/cuda_render_fixture.h"
 
 using namespace hv;
 using hv::bench::median;

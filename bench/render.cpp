@@ -1,7 +1,7 @@
 // Ray-casting benchmark: ms per frame of the single-pass and multi-pass methods on the CPU
 // backend, and each one's error (RMSE, PSNR over linear RGBA) against the reference integrator.
-// Data: the in-code hybrid fixture of tests/fixtures/render_fixtures.h at a chosen refinement, or one
-// step of a store (--store DIR --field NAME [--step N]).
+// Data: the in-code hybrid fixture of tests/fixtures/render_fixtures.h at a chosen refinement, or
+// one step of a store (--store DIR --field NAME [--step N]).
 //   bench_render [--refine 4] [--sizes 512,1024] [--reference-size 256] [-j N]
 #include <fmt/format.h>
 #include <CLI/CLI.hpp>

@@ -7,8 +7,8 @@
 #include <utility>
 #include <vector>
 
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include "core/cli.h"
@@ -42,9 +42,9 @@ int main(int argc, char** argv) {
     if (store.empty()) hv::fail(hv::ExitCode::usage, "the store directory is required");
     if (!slice.empty() && output.empty())
       hv::fail(hv::ExitCode::usage, "--slice needs -o FILE.png");
-    for (const auto& [flag, given] : {std::pair{"--field", !field.empty()},
-                                      std::pair{"--range", !range.empty()},
-                                      std::pair{"-o", !output.empty()}})
+    for (const auto& [flag, given] :
+         {std::pair{"--field", !field.empty()}, std::pair{"--range", !range.empty()},
+          std::pair{"-o", !output.empty()}})
       if (given && slice.empty())
         hv::fail(hv::ExitCode::usage, "{} is for --slice (e.g. --slice z=0.5 -o s.png)", flag);
     std::optional<std::pair<float, float>> slice_range;
@@ -60,8 +60,10 @@ int main(int argc, char** argv) {
         hi = std::strtof(b.c_str(), &end);
         ok = ok && end != b.c_str() && *end == '\0' && std::isfinite(lo) && std::isfinite(hi);
       }
-      if (!ok) hv::fail(hv::ExitCode::usage, "--range {}: expected LO,HI (e.g. --range 0,40)", range);
-      if (!(hi > lo)) hv::fail(hv::ExitCode::usage, "--range {}: {} is not below {}", range, lo, hi);
+      if (!ok)
+        hv::fail(hv::ExitCode::usage, "--range {}: expected LO,HI (e.g. --range 0,40)", range);
+      if (!(hi > lo))
+        hv::fail(hv::ExitCode::usage, "--range {}: {} is not below {}", range, lo, hi);
       slice_range = std::make_pair(lo, hi);
     }
     const hv::StoreReader reader = hv::StoreReader::open(store);

@@ -32,8 +32,8 @@ std::string schedule_lines(const std::vector<int64_t>& schedule, const std::stri
     const bool run = delta == 0 || delta == 1;
     size_t end = start;
     while (run && end + 1 < schedule.size() && schedule[end + 1] - schedule[end] == delta) ++end;
-    const auto frames = end > start ? fmt::format("frames {}-{}", start, end)
-                                    : fmt::format("frame {}", start);
+    const auto frames =
+        end > start ? fmt::format("frames {}-{}", start, end) : fmt::format("frame {}", start);
     const auto steps = end == start ? fmt::format("step {}", schedule[start])
                        : delta == 0 ? fmt::format("step {} held", schedule[start])
                                     : fmt::format("steps {}-{}", schedule[start], schedule[end]);
@@ -86,7 +86,8 @@ int print_dry_run(const Scene& scene, const FrameLoopOptions& loop, const StoreR
 
   if (first_to_render >= 0) {
     // A sixteenth of the pixels of the first frame to render, timed here, scaled up.
-    const FramePlan& plan = run.frames[static_cast<size_t>(first_to_render - run.frames.front().frame)];
+    const FramePlan& plan =
+        run.frames[static_cast<size_t>(first_to_render - run.frames.front().frame)];
     auto t0 = Clock::now();
     const HostStep step = reader.read_step(static_cast<size_t>(plan.step), needs);
     const double load_s = seconds_since(t0);
@@ -98,10 +99,11 @@ int print_dry_run(const Scene& scene, const FrameLoopOptions& loop, const StoreR
     t0 = Clock::now();
     renderer.render(camera, run.settings);
     const double sample_s = seconds_since(t0);
-    const double pixels_scale = double(scene.width) * scene.height / (double(small.width) * small.height);
-    const int64_t to_render = static_cast<int64_t>(std::count_if(
-        run.frames.begin(), run.frames.end(),
-        [](const FramePlan& p) { return p.decision != FrameDecision::keep; }));
+    const double pixels_scale =
+        double(scene.width) * scene.height / (double(small.width) * small.height);
+    const int64_t to_render = static_cast<int64_t>(
+        std::count_if(run.frames.begin(), run.frames.end(),
+                      [](const FramePlan& p) { return p.decision != FrameDecision::keep; }));
     const double frame_s = sample_s * pixels_scale;
     out += fmt::format(
         "# estimate: {:.2f} s a frame (a {}x{} render of frame {} took {:.3f} s here), {:.1f} s "
@@ -118,9 +120,10 @@ int finish_movie(const MovieJob& movie, int64_t frame_count) {
   for (int64_t frame = 0; frame < frame_count; ++frame)
     if (!fs::exists(format_frame_path(movie.frame_pattern, frame))) missing.push_back(frame);
   if (!missing.empty()) {
-    spdlog::warn("--movie {}: not made: {} of the movie's {} frames are not there yet (first: "
-                 "{}); render them (--frames) and run again with --movie",
-                 movie.output, missing.size(), frame_count, missing.front());
+    spdlog::warn(
+        "--movie {}: not made: {} of the movie's {} frames are not there yet (first: "
+        "{}); render them (--frames) and run again with --movie",
+        movie.output, missing.size(), frame_count, missing.front());
     return 0;
   }
   MovieJob job = movie;

@@ -30,8 +30,8 @@
 #include "render/cached_step_source.h"
 #include "render/cuda_device.h"
 #include "render/frame_loop.h"
-#include "render/frame_stats_merge.h"
 #include "render/frame_plan.h"
+#include "render/frame_stats_merge.h"
 #include "render/movie.h"
 #include "render/scene.h"
 #include "render_command.h"
@@ -256,8 +256,8 @@ int render(hv::RenderCommand& opt, const hv::CommonOptions& common) {
   if (shard.sharded()) {
     // This shard's block of the frames asked for: each frame in exactly one shard.
     const hv::IndexBlock block = hv::shard_block(loop.frames->count(), shard);
-    loop.frames = hv::FrameRange{loop.frames->first + block.first,
-                                 loop.frames->first + block.end() - 1};
+    loop.frames =
+        hv::FrameRange{loop.frames->first + block.first, loop.frames->first + block.end() - 1};
     spdlog::info("shard {} (from {}): frames {} of 0-{}", shard.text(), shard.source,
                  hv::format_frame_range(*loop.frames), frame_count - 1);
   }

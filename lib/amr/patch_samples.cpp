@@ -277,7 +277,8 @@ std::vector<float> gather_patch_samples(const AmrHierarchy& amr,
     data[p] = array->values.data();
   }
 
-  const uint64_t total = layout.empty() ? 0 : layout.back().sample_offset + sample_count(layout.back());
+  const uint64_t total =
+      layout.empty() ? 0 : layout.back().sample_offset + sample_count(layout.back());
   std::vector<float> samples(total);
 
   if (association == Association::point) {

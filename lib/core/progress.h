@@ -9,8 +9,8 @@
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
-#include <mutex>
 #include <functional>
+#include <mutex>
 #include <string>
 
 namespace hv {
@@ -43,7 +43,7 @@ class Progress {
   friend void write_above_progress(const std::function<void()>& write);
   void draw(bool final_line);
   void clear_line();
-  bool drawn_ = false;          // the bar is on the screen (not yet ended by a newline)
+  bool drawn_ = false;                     // the bar is on the screen (not yet ended by a newline)
   uint64_t last_drawn_done_ = UINT64_MAX;  // the count of the last plain line
 
   std::string label_;

@@ -5,10 +5,10 @@
 #include <mutex>
 #include <set>
 
-#include <fmt/format.h>
-#include <spdlog/spdlog.h>
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 namespace hv {
 namespace {
@@ -23,9 +23,10 @@ void warn_font_once(const std::string& font, const std::string& why) {
   static std::set<std::string> warned;
   std::lock_guard<std::mutex> lock(mutex);
   if (warned.insert(font).second)
-    spdlog::warn("annotations: font \"{}\" cannot be loaded ({}); text is left out "
-                 "(install fonts-dejavu-core, or name a font file in annotations.font)",
-                 font, why.empty() ? "not found" : why);
+    spdlog::warn(
+        "annotations: font \"{}\" cannot be loaded ({}); text is left out "
+        "(install fonts-dejavu-core, or name a font file in annotations.font)",
+        font, why.empty() ? "not found" : why);
 }
 
 void fill_rect(Rgba8View image, int x0, int y0, int x1, int y1, const std::array<uint8_t, 3>& c,
@@ -112,7 +113,10 @@ std::vector<double> nice_ticks(double lo, double hi, int target) {
   const double rough = (hi - lo) / target;
   const double power = std::pow(10.0, std::floor(std::log10(rough)));
   const double fraction = rough / power;
-  const double step = (fraction < 1.5 ? 1.0 : fraction < 3.5 ? 2.0 : fraction < 7.5 ? 5.0 : 10.0) *
+  const double step = (fraction < 1.5   ? 1.0
+                       : fraction < 3.5 ? 2.0
+                       : fraction < 7.5 ? 5.0
+                                        : 10.0) *
                       power;
   // Positions as multiples of the step, so that 0.1 + 0.2 rounding never shows in a label.
   for (double k = std::ceil(lo / step - 1e-9); k * step <= hi + step * 1e-9; k += 1.0)
