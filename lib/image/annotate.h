@@ -14,10 +14,10 @@
 namespace hv {
 
 struct TextStyle {
-  int size = 16;                              // pixels
-  std::array<float, 4> color{1, 1, 1, 1};     // straight sRGB RGBA in [0, 1]
-  std::string font = "DejaVuSans";            // a font name OpenImageIO finds, or a file
-  bool shadow = true;                         // a dark outline, readable on any background
+  int size = 16;                           // pixels
+  std::array<float, 4> color{1, 1, 1, 1};  // straight sRGB RGBA in [0, 1]
+  std::string font = "DejaVuSans";         // a font name OpenImageIO finds, or a file
+  bool shadow = true;                      // a dark outline, readable on any background
 };
 
 enum class TextAlign { left, center, right };
@@ -38,7 +38,7 @@ bool draw_text(Rgba8View image, int x, int y, const std::string& text, const Tex
 std::array<int, 2> text_extent(const std::string& text, const TextStyle& style);
 
 struct ColorBar {
-  int x = 0, y = 0, width = 0, height = 0;  // the bar's rectangle, top-left at (x, y)
+  int x = 0, y = 0, width = 0, height = 0;     // the bar's rectangle, top-left at (x, y)
   std::vector<std::array<uint8_t, 3>> colors;  // sRGB, from the bottom (low) to the top (high)
   std::vector<float> tick_positions;           // in [0, 1] from the bottom
   std::vector<std::string> tick_labels;        // one per tick

@@ -56,8 +56,7 @@ void write_png(const std::string& path, int width, int height,
 // Writes a ready 8-bit image (already sRGB, straight alpha): width*height*channels bytes with
 // channels 1 (grey), 3 (RGB) or 4 (RGBA).
 void write_png_rgba8(const std::string& path, int width, int height,
-                     std::span<const uint8_t> pixels, int channels = 4,
-                     const ImageText& text = {});
+                     std::span<const uint8_t> pixels, int channels = 4, const ImageText& text = {});
 
 // Premultiplied linear RGBA -> straight-alpha sRGB 8-bit RGBA (what write_png stores).
 std::vector<uint8_t> to_srgb8_straight(std::span<const float> rgba_premultiplied_linear);

@@ -260,7 +260,8 @@ SliceImage render_slice(const StepView& step, const SlicePlane& plane, int field
       nice_ticks(image.value_min, image.value_max, std::clamp(image.height / 48, 2, 6));
   const double spacing = ticks.size() > 1 ? ticks[1] - ticks[0] : 1.0;
   for (double t : ticks) {
-    bar.tick_positions.push_back(float((t - image.value_min) / (image.value_max - image.value_min)));
+    bar.tick_positions.push_back(
+        float((t - image.value_min) / (image.value_max - image.value_min)));
     bar.tick_labels.push_back(tick_label(t, spacing));
   }
   bar.labels_left = false;

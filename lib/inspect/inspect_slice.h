@@ -13,8 +13,8 @@
 
 #include <utility>
 
-#include "kernels/step_view.h"
 #include "core/math.h"
+#include "kernels/step_view.h"
 
 namespace hv {
 
@@ -33,8 +33,8 @@ struct SliceImage {
   float u_lo = 0, u_hi = 0, v_lo = 0, v_hi = 0;
   float value_min = 0, value_max = 0;  // the colour range: the bar's bottom and top
   float data_min = 0, data_max = 0;    // the slice's own finite values
-  std::vector<float> values;  // field_width * height, row 0 at the top; NaN where no grid
-  std::vector<uint8_t> rgba;  // width * height * 4, sRGB, straight alpha
+  std::vector<float> values;           // field_width * height, row 0 at the top; NaN where no grid
+  std::vector<uint8_t> rgba;           // width * height * 4, sRGB, straight alpha
   uint64_t near_body_pixels = 0, amr_pixels = 0;
 
   // World position of the centre of pixel (x, y) of the sampled area.

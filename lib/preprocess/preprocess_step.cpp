@@ -294,8 +294,8 @@ StepProduct preprocess_step(const HybridStep& step, const StepSettings& settings
       } else {
         uint64_t samples = 0;
         for (const AmrPatchView& p : out.patches) {
-          samples =
-              std::max<uint64_t>(samples, p.sample_offset + uint64_t(p.dims[0]) * p.dims[1] * p.dims[2]);
+          samples = std::max<uint64_t>(
+              samples, p.sample_offset + uint64_t(p.dims[0]) * p.dims[1] * p.dims[2]);
         }
         out.amr_values.assign(samples, std::numeric_limits<float>::quiet_NaN());
       }

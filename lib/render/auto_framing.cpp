@@ -60,8 +60,8 @@ Box3f visible_box(const StepView& step, const RenderSettings& settings) {
       for (int j = 0; j < p.dims[1]; ++j)
         for (int i = 0; i < p.dims[0]; ++i, ++index) {
           if (index % stride != 0) continue;
-          const uint64_t at =
-              p.sample_offset + uint64_t(i) + uint64_t(p.dims[0]) * (uint64_t(j) + uint64_t(p.dims[1]) * k);
+          const uint64_t at = p.sample_offset + uint64_t(i) +
+                              uint64_t(p.dims[0]) * (uint64_t(j) + uint64_t(p.dims[1]) * k);
           if (at >= step.amr_values.size() || !visible(step.amr_values[at])) continue;
           take(Vec3f{p.origin.x + p.spacing.x * float(i), p.origin.y + p.spacing.y * float(j),
                      p.origin.z + p.spacing.z * float(k)});

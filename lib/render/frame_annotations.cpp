@@ -5,8 +5,8 @@
 
 namespace hv {
 
-std::vector<std::array<uint8_t, 3>> color_bar_colors(const TransferFunction& tf,
-                                                     ScalarRange range, int count) {
+std::vector<std::array<uint8_t, 3>> color_bar_colors(const TransferFunction& tf, ScalarRange range,
+                                                     int count) {
   std::vector<std::array<uint8_t, 3>> colors(static_cast<size_t>(count));
   for (int i = 0; i < count; ++i) {
     const float u = count > 1 ? static_cast<float>(i) / static_cast<float>(count - 1) : 0.0f;

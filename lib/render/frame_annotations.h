@@ -16,7 +16,7 @@ void draw_frame_annotations(Rgba8View image, const Scene& scene, ScalarRange ran
 
 // The colour bar's colours: the transfer function's display colours at `count` values evenly
 // over `range`, from the low end up.
-std::vector<std::array<uint8_t, 3>> color_bar_colors(const TransferFunction& tf,
-                                                     ScalarRange range, int count = 256);
+std::vector<std::array<uint8_t, 3>> color_bar_colors(const TransferFunction& tf, ScalarRange range,
+                                                     int count = 256);
 
 }  // namespace hv
