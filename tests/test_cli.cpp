@@ -110,8 +110,8 @@ TEST_CASE("a store path's exit code says what is there", "[cli][apps]") {
   // Nothing there: a usage error (2), for both tools that read stores.
   for (const char* tool : {"hv-render", "hv-inspect"}) {
     INFO(tool);
-    const ToolRun r = run_tool(tool, (dir / "nosuch.hvs").string() +
-                                         (std::string(tool) == "hv-render" ? out : ""));
+    const ToolRun r = run_tool(
+        tool, (dir / "nosuch.hvs").string() + (std::string(tool) == "hv-render" ? out : ""));
     CHECK(r.code == 2);
     CHECK_THAT(r.output, Contains("nosuch.hvs: no such store"));
   }
@@ -171,8 +171,8 @@ TEST_CASE("a log line clears the progress bar and the bar is drawn again after i
   std::fclose(file);
   const size_t line = text.find("info: a log line\n");
   REQUIRE(line != std::string::npos);
-  CHECK(text.compare(line - 4, 4, "\r\x1b[K") == 0);          // the bar cleared first
-  CHECK(text.find("frames [", line) != std::string::npos);    // and drawn again
+  CHECK(text.compare(line - 4, 4, "\r\x1b[K") == 0);        // the bar cleared first
+  CHECK(text.find("frames [", line) != std::string::npos);  // and drawn again
   CHECK(text.find("\r\x1b[Kafter") == std::string::npos);
   CHECK_THAT(text, Contains("after\n"));
 }

@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
-#include <catch2/catch.hpp>
 #include <unistd.h>
+#include <catch2/catch.hpp>
 
 #include "image/image_output.h"
 #include "tool_run.h"
@@ -23,12 +23,14 @@ std::string demo_store() {
   static std::string store;
   if (!store.empty()) return store;
   const fs::path dir = hv::test::fresh_dir("configs_demo_" + std::to_string(::getpid()));
-  const ToolRun synth = run_tool("hv-synth", "--case turbine --size tiny --steps 2 --progress "
-                                             "never -q -o " + (dir / "series").string());
+  const ToolRun synth = run_tool("hv-synth",
+                                 "--case turbine --size tiny --steps 2 --progress "
+                                 "never -q -o " +
+                                     (dir / "series").string());
   REQUIRE(synth.code == 0);
-  const ToolRun pre = run_tool("hv-preprocess", (dir / "series" / "series.pvd").string() +
-                                                    " -o " + (dir / "run.hvs").string() +
-                                                    " --progress never -q");
+  const ToolRun pre =
+      run_tool("hv-preprocess", (dir / "series" / "series.pvd").string() + " -o " +
+                                    (dir / "run.hvs").string() + " --progress never -q");
   INFO(pre.output);
   REQUIRE(pre.code == 0);
   store = (dir / "run.hvs").string();
@@ -70,12 +72,13 @@ TEST_CASE("without a scene the frame shows structure, not an opaque box", "[conf
   for (const char* field : {"pressure", "vorticity_magnitude"}) {
     INFO(field);
     const std::string pattern = (out / (std::string(field) + ".%04d.png")).string();
-    const ToolRun run = run_tool("hv-render", store + " --field " + field +
-                                                  " --size 64x48 --frames 0 --progress never -o " +
-                                                  pattern);
+    const ToolRun run =
+        run_tool("hv-render", store + " --field " + field +
+                                  " --size 64x48 --frames 0 --progress never -o " + pattern);
     INFO(run.output);
     REQUIRE(run.code == 0);
-    const hv::LoadedImage image = hv::read_image((out / (std::string(field) + ".0000.png")).string());
+    const hv::LoadedImage image =
+        hv::read_image((out / (std::string(field) + ".0000.png")).string());
     size_t opaque = 0, seen = 0;
     for (int y = 0; y < image.height; ++y)
       for (int x = 0; x < image.width; ++x) {
@@ -84,7 +87,7 @@ TEST_CASE("without a scene the frame shows structure, not an opaque box", "[conf
         seen += a > 0.05f ? 1 : 0;
       }
     const size_t pixels = size_t(image.width) * image.height;
-    CHECK(seen > pixels / 20);       // something shows
+    CHECK(seen > pixels / 20);        // something shows
     CHECK(opaque < pixels * 4 / 10);  // and the data are not one opaque block
   }
 }

@@ -49,10 +49,9 @@ void preprocess_and_render(const std::string& dir, const std::string& name,
       test::run_tool("hv-preprocess", input + " -o " + store + " --progress never");
   INFO(pre.output);
   REQUIRE(pre.code == 0);
-  const test::ToolRun render =
-      test::run_tool("hv-render", store + " --scene " + scene + " -o " + dir + "/" + name +
-                                      "/f.%02d.exr --steps 0-" + std::to_string(frames - 1) +
-                                      " --progress never");
+  const test::ToolRun render = test::run_tool(
+      "hv-render", store + " --scene " + scene + " -o " + dir + "/" + name +
+                       "/f.%02d.exr --steps 0-" + std::to_string(frames - 1) + " --progress never");
   INFO(render.output);
   REQUIRE(render.code == 0);
 }

@@ -43,20 +43,19 @@ TEST_CASE("programs are found on PATH", "[movie]") {
   CHECK(find_program("/bin/sh") == "/bin/sh");
 }
 
-TEST_CASE("hv-render --movie without ffmpeg is a clear error before any frame",
-          "[movie][apps]") {
+TEST_CASE("hv-render --movie without ffmpeg is a clear error before any frame", "[movie][apps]") {
   const fs::path dir = fresh_dir("movie_absent");
   const std::string store = (dir / "run.hvs").string();
   test::write_fixture_store(store, 2, Codec::none);
   // A PATH without ffmpeg (the tool is run by its full path).
-  const ToolRun run = run_tool("hv-render",
-                               store + " --size 8x6 --progress never -o " +
-                                   (dir / "f.%04d.png").string() + " --movie " +
-                                   (dir / "m.mp4").string(),
-                               "PATH=/nonexistent");
+  const ToolRun run =
+      run_tool("hv-render",
+               store + " --size 8x6 --progress never -o " + (dir / "f.%04d.png").string() +
+                   " --movie " + (dir / "m.mp4").string(),
+               "PATH=/nonexistent");
   CHECK(run.code == 1);
-  CHECK_THAT(run.output, Contains("--movie " + (dir / "m.mp4").string() +
-                                  ": ffmpeg is not on PATH"));
+  CHECK_THAT(run.output,
+             Contains("--movie " + (dir / "m.mp4").string() + ": ffmpeg is not on PATH"));
   CHECK_FALSE(fs::exists(dir / "f.0000.png"));
   // A pattern ffmpeg cannot read is refused as well.
   MovieJob job{"/bin/true", (dir / "f.%3d.png").string(), 2, 12.0, (dir / "m.mp4").string()};
@@ -106,9 +105,11 @@ TEST_CASE("a real movie from hv-render's frames", "[movie][apps]") {
   REQUIRE(run.code == 0);
   REQUIRE(fs::exists(dir / "m.mp4"));
   CHECK(fs::file_size(dir / "m.mp4") > 200);
-  const std::string probe_command = "ffprobe -v error -count_frames -select_streams v:0 "
-                                    "-show_entries stream=width,nb_read_frames -of "
-                                    "default=noprint_wrappers=1 " + (dir / "m.mp4").string();
+  const std::string probe_command =
+      "ffprobe -v error -count_frames -select_streams v:0 "
+      "-show_entries stream=width,nb_read_frames -of "
+      "default=noprint_wrappers=1 " +
+      (dir / "m.mp4").string();
   std::FILE* pipe = popen(probe_command.c_str(), "r");
   REQUIRE(pipe != nullptr);
   std::string probe;

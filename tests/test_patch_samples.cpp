@@ -60,7 +60,8 @@ void fill_cells(const AmrHierarchy& amr, AmrPatch& patch, const std::string& nam
 }
 
 float at(const AmrPatchView& view, const std::vector<float>& values, int i, int j, int k) {
-  return values[view.sample_offset + static_cast<uint64_t>(i + view.dims[0] * (j + view.dims[1] * k))];
+  return values[view.sample_offset +
+                static_cast<uint64_t>(i + view.dims[0] * (j + view.dims[1] * k))];
 }
 
 }  // namespace

@@ -20,8 +20,7 @@ TEST_CASE("a test that skips makes the runner exit with the skip code", "[skip]"
   REQUIRE(WIFEXITED(skipped));
   CHECK(WEXITSTATUS(skipped) == hv::test::kSkipExitCode);
   // With a test that ran as well, the run passes (0).
-  const int mixed =
-      std::system((runner + " '[.skip_probe],[parse]' > /dev/null 2>&1").c_str());
+  const int mixed = std::system((runner + " '[.skip_probe],[parse]' > /dev/null 2>&1").c_str());
   REQUIRE(WIFEXITED(mixed));
   CHECK(WEXITSTATUS(mixed) == 0);
 }

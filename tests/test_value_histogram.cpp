@@ -15,8 +15,7 @@
 
 using namespace hv;
 
-TEST_CASE("value histograms weigh each value by the volume it stands for",
-          "[store][histogram]") {
+TEST_CASE("value histograms weigh each value by the volume it stands for", "[store][histogram]") {
   // A unit cube of six tetrahedra (volume 1) at value 1, and an AMR patch of 2^3 samples of
   // cell volume 1/8 at value 3, one of them NaN.
   StepProduct step;

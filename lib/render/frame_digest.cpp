@@ -75,8 +75,8 @@ json frame_recipe(const FrameRecipeInputs& in) {
   if (a.any()) {
     recipe["annotations"] = {
         {"color_bar", a.color_bar},
-        {"color_bar_title", a.color_bar ? (a.color_bar_title.empty() ? in.field : a.color_bar_title)
-                                        : std::string()},
+        {"color_bar_title",
+         a.color_bar ? (a.color_bar_title.empty() ? in.field : a.color_bar_title) : std::string()},
         {"title", a.title},
         {"label", in.label},
         {"font_size", a.font_size_for(scene.height)},
@@ -99,7 +99,8 @@ std::vector<std::string> recipe_differences(const json& before, const json& now)
     if (a == b) return;
     if (a.is_object() && b.is_object() && !reported_whole(key)) {
       for (auto it = b.begin(); it != b.end(); ++it)
-        if (!a.contains(it.key()) || a[it.key()] != it.value()) parts.push_back(key + "." + it.key());
+        if (!a.contains(it.key()) || a[it.key()] != it.value())
+          parts.push_back(key + "." + it.key());
       for (auto it = a.begin(); it != a.end(); ++it)
         if (!b.contains(it.key())) parts.push_back(key + "." + it.key());
     } else {

@@ -33,7 +33,7 @@ struct FrameSources {
 struct FrameRecipeInputs {
   const Scene* scene = nullptr;
   CameraView camera;
-  ScalarRange range;          // the transfer function's resolved range
+  ScalarRange range;           // the transfer function's resolved range
   float unit_distance = 0.0f;  // resolved
   std::string field;
   int64_t step = -1;

@@ -324,10 +324,10 @@ void write_frame_stats(const std::string& path, const Scene& scene, const FrameL
   double wait_ms = 0, cache_load_ms = 0;
   bool cached = false;
   for (const FrameRecord& f : result.frames) {
-    json entry = {{"frame", f.frame},      {"step", f.step},
-                  {"time", f.time},        {"status", frame_status_name(f.status)},
-                  {"files", f.files},      {"bytes_read", f.bytes_read},
-                  {"load_ms", f.load_ms},  {"render_ms", f.render_ms},
+    json entry = {{"frame", f.frame},       {"step", f.step},
+                  {"time", f.time},         {"status", frame_status_name(f.status)},
+                  {"files", f.files},       {"bytes_read", f.bytes_read},
+                  {"load_ms", f.load_ms},   {"render_ms", f.render_ms},
                   {"write_ms", f.write_ms}, {"digest", f.digest}};
     if (!f.reason.empty()) entry["reason"] = f.reason;
     if (f.status == FrameStatus::rendered) {

@@ -1,9 +1,10 @@
 // The batch frame loop of hv-render: for each output frame of the range asked for, get its
 // step, render it with the scene's settings and the frame's camera, and write the frame (EXR
 // and/or PNG, with its recipe and digest, render/frame_digest.h), keeping existing frames whose
-// digest matches (render/frame_plan.h) unless forced. A frame that fails (its step cannot be read, rendering throws,
-// the file cannot be written) is recorded with its message and the loop goes on; the result
-// says which frames failed, and --stats JSON lists them (exit 5, DESIGN.md "Interfaces").
+// digest matches (render/frame_plan.h) unless forced. A frame that fails (its step cannot be read,
+// rendering throws, the file cannot be written) is recorded with its message and the loop goes on;
+// the result says which frames failed, and --stats JSON lists them (exit 5, DESIGN.md
+// "Interfaces").
 //
 // Two small interfaces keep the loop independent of where steps and pixels come from:
 // FrameStepSource (direct reads from the store, or the cache hierarchy, which takes the whole
@@ -78,10 +79,10 @@ std::vector<int64_t> make_schedule(const std::vector<int64_t>& steps, int64_t fr
                                    StepMode mode);
 
 struct FrameLoopOptions {
-  std::string output_pattern;      // ends in .exr (EXR, plus PNG with `png`) or .png (PNG only)
-  bool png = false;                // with an .exr pattern: a PNG beside each EXR
-  bool force = false;              // overwrite existing frames
-  std::vector<int64_t> schedule;   // the movie: output frame i shows step schedule[i]
+  std::string output_pattern;     // ends in .exr (EXR, plus PNG with `png`) or .png (PNG only)
+  bool png = false;               // with an .exr pattern: a PNG beside each EXR
+  bool force = false;             // overwrite existing frames
+  std::vector<int64_t> schedule;  // the movie: output frame i shows step schedule[i]
   // The output frames rendered now (hv-render --frames, and a shard's block of them); unset:
   // all. Frame numbers, cameras and files stay those of the whole movie, so ranges rendered
   // apart give the frames of one run.
@@ -125,7 +126,7 @@ struct FrameRecord {
 
 struct FrameLoopResult {
   std::vector<FrameRecord> frames;  // the frames of the range, in order
-  ScalarRange range;  // the transfer function's range, held for the whole run
+  ScalarRange range;                // the transfer function's range, held for the whole run
   bool range_resolved = false;
   int64_t rendered = 0, skipped = 0, failed = 0;
   double total_s = 0.0;

@@ -49,9 +49,9 @@ void check_existing(FramePlan& plan) {
     if (digest->second != plan.digest) {
       plan.decision = FrameDecision::changed;
       const auto recipe = text.find(kRecipeKey);
-      const nlohmann::json before =
-          recipe == text.end() ? nlohmann::json()
-                               : nlohmann::json::parse(recipe->second, nullptr, false);
+      const nlohmann::json before = recipe == text.end()
+                                        ? nlohmann::json()
+                                        : nlohmann::json::parse(recipe->second, nullptr, false);
       plan.changed = before.is_object() ? recipe_differences(before, plan.recipe)
                                         : std::vector<std::string>{"recipe"};
       if (plan.changed.empty()) plan.changed.push_back("recipe");  // same parts, other digest
@@ -104,8 +104,8 @@ RunPlan plan_frames(const Scene& scene, const FrameLoopOptions& options) {
   HV_CHECK_MSG(scene.transfer_function.range || options.data_range,
                "the transfer function's range must be known before the frames are planned");
   RunPlan run;
-  run.range = resolve_range(scene.transfer_function,
-                            options.data_range.value_or(ScalarRange{0.0f, 1.0f}));
+  run.range =
+      resolve_range(scene.transfer_function, options.data_range.value_or(ScalarRange{0.0f, 1.0f}));
   run.settings = scene.render_settings(run.range, options.domain);
   run.framing = options.framing.value_or(options.domain);
   const float unit_distance = scene.unit_distance(options.domain);
@@ -157,9 +157,9 @@ std::string describe_plan(const std::vector<FramePlan>& frames) {
   }
   const int64_t kept = counts[FrameDecision::keep];
   const int64_t to_render = static_cast<int64_t>(frames.size()) - kept;
-  std::string text = fmt::format("{} frames ({}): {} kept, {} to render", frames.size(),
-                                 format_frame_range({frames.front().frame, frames.back().frame}),
-                                 kept, to_render);
+  std::string text =
+      fmt::format("{} frames ({}): {} kept, {} to render", frames.size(),
+                  format_frame_range({frames.front().frame, frames.back().frame}), kept, to_render);
   std::vector<std::string> why;
   if (counts[FrameDecision::missing] > 0)
     why.push_back(fmt::format("{} missing", counts[FrameDecision::missing]));
@@ -168,8 +168,8 @@ std::string describe_plan(const std::vector<FramePlan>& frames) {
   if (counts[FrameDecision::changed] > 0) {
     std::string parts;
     for (const std::string& c : changed) parts += (parts.empty() ? "" : ", ") + c;
-    why.push_back(fmt::format("{} made with other settings ({})", counts[FrameDecision::changed],
-                              parts));
+    why.push_back(
+        fmt::format("{} made with other settings ({})", counts[FrameDecision::changed], parts));
   }
   if (counts[FrameDecision::unmarked] > 0)
     why.push_back(fmt::format("{} without a digest (made before frames carried one)",

@@ -48,9 +48,9 @@ struct FramePlan {
 };
 
 struct RunPlan {
-  ScalarRange range;        // the transfer function's, held for the whole movie
-  RenderSettings settings;  // the renderer's, for every frame
-  Box3f framing;            // the box the automatic camera frames
+  ScalarRange range;              // the transfer function's, held for the whole movie
+  RenderSettings settings;        // the renderer's, for every frame
+  Box3f framing;                  // the box the automatic camera frames
   std::vector<FramePlan> frames;  // the frames of the range, in order
 };
 

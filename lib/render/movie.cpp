@@ -57,9 +57,8 @@ PatternNumber pattern_number(const std::string& pattern) {
 
 std::string temporary_name(const fs::path& output) {
   // The extension stays last: ffmpeg chooses the container by it.
-  return (output.parent_path() /
-          fmt::format(".{}.tmp-{}{}", output.stem().string(), ::getpid(),
-                      output.extension().string()))
+  return (output.parent_path() / fmt::format(".{}.tmp-{}{}", output.stem().string(), ::getpid(),
+                                             output.extension().string()))
       .string();
 }
 

@@ -44,9 +44,9 @@ struct Annotations {
   // At the bottom left; a template with {time}, {step}, {frame} and {field} in fmt's syntax
   // ("t = {time:.3f} s  step {step}"); empty: none.
   std::string label;
-  int font_size = 0;                // pixels; 0: from the image height
+  int font_size = 0;                   // pixels; 0: from the image height
   Vec3f text_color{1.0f, 1.0f, 1.0f};  // display (sRGB) colour
-  std::string font = "DejaVuSans";  // a font name OpenImageIO finds, or a font file
+  std::string font = "DejaVuSans";     // a font name OpenImageIO finds, or a font file
 
   bool any() const { return color_bar || !title.empty() || !label.empty(); }
   // The font size in pixels for an image `height` high.
@@ -55,8 +55,8 @@ struct Annotations {
 
 // The label of one frame: the template with its fields filled in. Throws hv::Error(usage)
 // naming `where` for a template fmt cannot format.
-std::string format_frame_label(const std::string& label, double time, int64_t step,
-                               int64_t frame, const std::string& field,
+std::string format_frame_label(const std::string& label, double time, int64_t step, int64_t frame,
+                               const std::string& field,
                                const std::string& where = "annotations.label");
 
 struct Scene {

@@ -52,8 +52,8 @@ void apply_scene_overrides(toml::table& root, const std::vector<std::string>& ov
       parsed = toml::parse("value = " + value, where);
     } catch (const toml::parse_error& e) {
       if (!bare_word(value))
-        fail(ExitCode::usage, "{}: the value is not TOML ({}); quote a string as '\"text\"'",
-             where, e.description());
+        fail(ExitCode::usage, "{}: the value is not TOML ({}); quote a string as '\"text\"'", where,
+             e.description());
       // bare_word admits no quote or backslash, so the quoted form is the string itself.
       parsed = toml::parse("value = \"" + value + "\"", where);
     }
@@ -67,8 +67,8 @@ void apply_scene_overrides(toml::table& root, const std::vector<std::string>& ov
         next = table->get(path[i]);
       }
       if (!next->is_table())
-        fail(ExitCode::usage, "{}: {} is a value, not a table, so it has no key {}", where,
-             walked, path[i + 1]);
+        fail(ExitCode::usage, "{}: {} is a value, not a table, so it has no key {}", where, walked,
+             path[i + 1]);
       table = next->as_table();
     }
     table->insert_or_assign(path.back(), std::move(*parsed.get("value")));

@@ -33,14 +33,14 @@ std::string scene_to_toml(const Scene& scene, const ResolvedScene& r) {
 
   t += "\n[image]\n";
   line("size", fmt::format("[{}, {}]", scene.width, scene.height));
-  line("background", fmt::format("[{}, {}, {}, {}]", num(scene.background.x),
-                                 num(scene.background.y), num(scene.background.z),
-                                 num(scene.background.w)));
+  line("background",
+       fmt::format("[{}, {}, {}, {}]", num(scene.background.x), num(scene.background.y),
+                   num(scene.background.z), num(scene.background.w)));
 
   const CameraPath& cam = scene.camera;
   t += "\n[camera]\n";
-  t += fmt::format("# framed on: {}\n", cam.position ? "the scene's position"
-                                                     : framing_name(scene.framing));
+  t += fmt::format("# framed on: {}\n",
+                   cam.position ? "the scene's position" : framing_name(scene.framing));
   line("position", vec(r.base_pose.position));
   line("focal_point", vec(r.base_pose.focal_point));
   line("up", vec(cam.up));

@@ -51,7 +51,7 @@ struct StepBlock {
   // The motion the input declared for the block (preprocessing only; not stored): a later
   // step's transform is its declared motion relative to the base's.
   std::optional<DeclaredMotion> declared_motion;
-  WarpedCellStats warped;       // what the tetrahedralization did with warped cells
+  WarpedCellStats warped;  // what the tetrahedralization did with warped cells
 };
 
 struct StepVariable {

@@ -18,8 +18,8 @@ namespace hv {
 inline constexpr uint32_t kValueHistogramBins = 1024;
 
 struct ValueHistogram {
-  float lo = 0.0f, hi = 0.0f;   // the step's finite range; the bins split [lo, hi] evenly
-  std::vector<float> weights;   // kValueHistogramBins entries: volume per bin; empty: none
+  float lo = 0.0f, hi = 0.0f;  // the step's finite range; the bins split [lo, hi] evenly
+  std::vector<float> weights;  // kValueHistogramBins entries: volume per bin; empty: none
 
   bool empty() const { return weights.empty(); }
 };
