@@ -7,6 +7,14 @@ set(HV_CUDA "AUTO" CACHE STRING "Build the CUDA backend: AUTO (when nvcc is foun
 set(HV_CUDA_ARCHITECTURES "90" CACHE STRING "CUDA architectures to build for (e.g. 90;80)")
 option(HV_BUILD_TESTS "Build the Catch2 tests" ON)
 option(HV_TSAN "Build with ThreadSanitizer" OFF)
+option(HV_FUZZ "Build the libFuzzer harnesses of tests/fuzz alone (clang; a build directory of \
+its own; scripts/fuzz)" OFF)
+if(HV_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "HV_FUZZ needs clang: CC=clang-14 CXX=clang++-14 cmake -DHV_FUZZ=ON ...")
+  endif()
+  set(HV_CUDA OFF)
+endif()
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -87,6 +95,25 @@ function(hv_library name dir)
 endfunction()
 
 configure_file(cmake/version.h.in ${PROJECT_BINARY_DIR}/generated/hv_version.h @ONLY)
+# The colour map presets (configs/colormaps/paraview_presets.json) compiled into hv_render, so
+# that transfer_function.colormap_name works without the file beside the binary.
+set(_hv_presets ${PROJECT_SOURCE_DIR}/configs/colormaps/paraview_presets.json)
+file(READ ${_hv_presets} HV_COLORMAP_PRESETS_JSON)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${_hv_presets})
+configure_file(cmake/colormap_presets.cpp.in ${PROJECT_BINARY_DIR}/generated/colormap_presets_json.cpp
+               @ONLY)
+
+# The example scenes and colour map presets (ParaView's JSON) beside the tools after
+# cmake --install: P/share/hv/configs, laid out as configs/ so the scenes find their maps.
+include(GNUInstallDirs)
+install(DIRECTORY configs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/hv/configs)
+
+if(HV_FUZZ)
+  # The harnesses compile the few lib/ sources they need themselves, sanitized.
+  add_subdirectory(kernels)
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
 
 add_subdirectory(kernels)
 add_subdirectory(lib)

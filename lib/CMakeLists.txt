@@ -68,3 +68,6 @@ hv_library(hv_render render PUBLIC ${_render_deps})
 if(HV_HAVE_CUDA)
   target_compile_definitions(hv_render PUBLIC HV_WITH_CUDA=1)
 endif()
+
+# The colour map presets, generated at the top level (the fuzz build compiles them too).
+target_sources(hv_render PRIVATE ${PROJECT_BINARY_DIR}/generated/colormap_presets_json.cpp)

@@ -37,8 +37,31 @@ std::string section_label(const SectionEntry& e) {
 }  // namespace
 
 StoreReader StoreReader::open(const std::string& store_dir) {
-  if (!fs::is_directory(store_dir)) {
-    fail(ExitCode::corrupt_store, "{}: not a store directory", store_dir);
+  // What the path is decides the code: nothing there is a usage error (a mistyped name), a
+  // file or a directory without any store file is not a store (invalid input), chunks without
+  // a manifest are a store whose writing stopped (corrupt), as is a damaged manifest.
+  std::error_code ec;
+  const fs::file_status status = fs::status(store_dir, ec);
+  if (!fs::exists(status))
+    fail(ExitCode::usage, "{}: no such store (nothing is there; hv-preprocess makes one)",
+         store_dir);
+  if (!fs::is_directory(status))
+    fail(ExitCode::invalid_input,
+         "{}: not a store: a store is the directory hv-preprocess writes (this is a file)",
+         store_dir);
+  if (!fs::exists(fs::path(store_dir) / kManifestName, ec)) {
+    bool chunks = false;
+    for (const auto& entry : fs::directory_iterator(store_dir, ec))
+      chunks = chunks || entry.path().extension() == ".chunk";
+    if (chunks)
+      fail(ExitCode::corrupt_store,
+           "{}: an unfinished store: chunks but no {} (hv-preprocess stopped before the end; "
+           "--resume finishes it)",
+           store_dir, kManifestName);
+    fail(ExitCode::invalid_input,
+         "{}: not a store: the directory has no {} (hv-preprocess makes "
+         "a store from a series)",
+         store_dir, kManifestName);
   }
   auto state = std::make_shared<State>();
   state->dir = store_dir;
@@ -94,30 +117,68 @@ StepSummary StoreReader::read_summary(size_t step) const {
   return decode_summary(chunk, state_->manifest.variables.size());
 }
 
+std::vector<StepSummary> StoreReader::readable_summaries(const std::string& what) const {
+  std::vector<StepSummary> summaries;
+  std::optional<Error> first_error;
+  for (size_t step = 0; step < step_count(); ++step) {
+    // A step that cannot be read fails its own frames later; the rest still count.
+    try {
+      summaries.push_back(read_summary(step));
+    } catch (const Error& e) {
+      spdlog::warn("{}: step {} left out: {}", what, step, e.what());
+      if (!first_error) first_error = e;
+    }
+  }
+  if (summaries.empty() && first_error) throw *first_error;  // no step could be read
+  return summaries;
+}
+
 std::pair<float, float> StoreReader::value_range(size_t variable) const {
   HV_CHECK(variable < state_->manifest.variables.size());
   bool any = false;
   float lo = 0.0f, hi = 0.0f;
-  std::optional<Error> first_error;
-  for (size_t step = 0; step < step_count(); ++step) {
-    // A step that cannot be read fails its own frames later; the range comes from the rest.
-    StepSummary summary;
-    try {
-      summary = read_summary(step);
-    } catch (const Error& e) {
-      spdlog::warn("value range of {}: step {} left out: {}",
-                   state_->manifest.variables[variable].name, step, e.what());
-      if (!first_error) first_error = e;
-      continue;
-    }
+  for (const StepSummary& summary :
+       readable_summaries("value range of " + state_->manifest.variables[variable].name)) {
     const StepSummaryVariable& v = summary.variables.at(variable);
     if (v.value_min == 0.0f && v.value_max == 0.0f) continue;  // no finite value
     lo = any ? std::min(lo, v.value_min) : v.value_min;
     hi = any ? std::max(hi, v.value_max) : v.value_max;
     any = true;
   }
-  if (!any && first_error) throw *first_error;  // no step could be read
   return {lo, hi};
+}
+
+std::optional<std::pair<float, float>> StoreReader::value_quantiles(size_t variable,
+                                                                    double lo_fraction,
+                                                                    double hi_fraction) const {
+  HV_CHECK(variable < state_->manifest.variables.size());
+  std::vector<ValueHistogram> histograms;
+  for (StepSummary& summary :
+       readable_summaries("value range of " + state_->manifest.variables[variable].name)) {
+    ValueHistogram& h = summary.variables.at(variable).histogram;
+    if (h.empty()) return std::nullopt;  // a store written before the histograms
+    histograms.push_back(std::move(h));
+  }
+  return histogram_quantiles(histograms, lo_fraction, hi_fraction);
+}
+
+uint64_t StoreReader::step_read_bytes(size_t step, const StepNeeds& needs) const {
+  const int variable = state_->manifest.variable_index(needs.field);
+  HV_CHECK(variable >= 0);
+  const ChunkFile chunk =
+      ChunkFile::open(chunk_path(step), state_->manifest.steps[step].chunk.bytes);
+  // The sections read_parts decodes for these needs (ChunkFile::read counts entry.size).
+  uint64_t bytes = 0;
+  for (const SectionEntry& e : chunk.sections()) {
+    const auto kind = static_cast<SectionKind>(e.kind);
+    const bool per_variable = kind == SectionKind::values || kind == SectionKind::gradients ||
+                              kind == SectionKind::amr_patches || kind == SectionKind::amr_values;
+    if (per_variable && e.variable != static_cast<uint32_t>(variable)) continue;
+    if (kind == SectionKind::gradients && !needs.gradients) continue;
+    if (kind == SectionKind::kd_stage2 && !needs.kd_stage2) continue;
+    bytes += e.size;
+  }
+  return bytes;
 }
 
 StepProduct StoreReader::read_parts(size_t step, int variable, bool gradients, bool kd_stage2,
