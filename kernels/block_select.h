@@ -3,8 +3,8 @@
 // tetrahedron of smallest volume among those containing the point, ties to the lower block id.
 // The rule is one strict order on tetrahedra (tet_beats), applied per point by the reference
 // (locate_owner) and per stretch of ray by the cell walk of single- and multi-pass
-// (first_beaten, called from walk_tets), so the methods agree and every point of an overlap is
-// integrated once, from one block. The queries run over the tetrahedron BVH, whose inner nodes
+// (first_take_over, called from walk_tets), so the methods agree and every point of an overlap
+// is integrated once, from one block. The queries run over the tetrahedron BVH, whose inner nodes
 // carry their block where the subtree holds one (lib/render/bvh_build.cpp), so a query skips
 // its own block's subtree and any block the stretch of ray does not reach.
 #pragma once
@@ -17,13 +17,16 @@
 #include "kernels/bvh.h"
 #include "kernels/render_params.h"
 #include "kernels/step_view.h"
+#include "kernels/tet_crossing.h"
 #include "kernels/tet_geometry.h"
 
 namespace hv {
 
 // True where the rule has anything to decide: several blocks and the tetrahedron BVH built.
 HV_HOST_DEVICE inline bool blocks_overlap_rule(const RenderParams& params) {
-  return params.step.block_count > 1 && !params.tet_bvh.empty() && !params.step.tet_block.empty();
+  return params.step.block_count > 1 && !params.tet_bvh.empty() &&
+         params.tet_contested.size() == params.step.tets.size() &&
+         params.step.tet_block.size() == params.step.tets.size();
 }
 
 // The local cell size a tetrahedron stands for: six times its volume (the rule compares, so
@@ -39,55 +42,24 @@ HV_HOST_DEVICE inline bool tet_beats(float rank_a, int32_t block_a, float rank_b
   return rank_a < rank_b || (rank_a == rank_b && block_a < block_b);
 }
 
-// The part [s_lo, s_hi] of the ray p0 + s dir (s >= 0 measured from p0) inside a tetrahedron,
-// by clipping with its four face planes (either orientation); false where it misses.
-HV_HOST_DEVICE inline bool ray_tet_interval(const StepView& step, int32_t tet_id, const Vec3f& p0,
-                                            const Vec3f& dir, float& s_lo, float& s_hi) {
-  const Tet t = step.tets[tet_id];
-  const Vec3f v[4] = {step.vertices[t.v[0]], step.vertices[t.v[1]], step.vertices[t.v[2]],
-                      step.vertices[t.v[3]]};
-  s_lo = -INFINITY;
-  s_hi = INFINITY;
-  for (int k = 0; k < 4; ++k) {
-    const Vec3f& a = v[(k + 1) & 3];
-    const Vec3f n = cross(v[(k + 2) & 3] - a, v[(k + 3) & 3] - a);
-    // Inside: the side of the face plane where the opposite vertex lies.
-    const float side = dot(v[k] - a, n) < 0.0f ? -1.0f : 1.0f;
-    const float h0 = side * dot(p0 - a, n), dh = side * dot(dir, n);
-    if (dh == 0.0f) {
-      if (h0 < 0.0f) return false;
-      continue;
-    }
-    const float s = -h0 / dh;
-    if (dh > 0.0f) {
-      s_lo = max_of(s_lo, s);
-    } else {
-      s_hi = min_of(s_hi, s);
-    }
-  }
-  return s_hi >= s_lo;
-}
-
-// Where, on the ray's stretch [lo, hi] inside tetrahedron `tet_id`, a tetrahedron of another
-// block that beats it begins (the earliest such point; of several there, the winner), or tet -1
-// where none does. Stretches shorter than a few float ulps of t do not count (a touch at a
-// vertex or an edge).
-struct BeatenAt {
+// Where, on the ray's stretch (lo, hi], a tetrahedron of a block other than `block` takes over:
+// the tetrahedron whose stretch of the line (tet_line_stretch: exact, so it agrees with the
+// walk's) overlaps (lo, hi] first, of several there the winner. With `must_beat` only those that
+// beat (rank, block) count (a walk inside a cell asks what beats it); without, any (a walk that
+// leaves its block asks what it is in next). tet -1 where none does.
+struct TakeOver {
   int32_t tet = -1;
   float t = INFINITY;
 };
 
-HV_HOST_DEVICE inline BeatenAt first_beaten(const RenderParams& params, const Ray& ray,
-                                            int32_t tet_id, float lo, float hi) {
-  BeatenAt best;
+HV_HOST_DEVICE inline TakeOver first_take_over(const RenderParams& params, const Ray& ray,
+                                               int32_t block, float rank, bool must_beat, float lo,
+                                               float hi) {
+  TakeOver best;
   if (!(hi > lo)) return best;
   const StepView& step = params.step;
-  const int32_t block = step.tet_block[tet_id];
-  const float rank = tet_size_rank(step, tet_id);
   float best_rank = INFINITY;
   int32_t best_block = 0;
-  const float min_len = 4e-7f * max_of(std::fabs(lo), std::fabs(hi)) + 1e-30f;
-  const Vec3f p0 = ray.origin + ray.dir * lo;
   const Vec3f inv_dir = safe_inverse(ray.dir);
   int32_t stack[kBvhStackSize];
   int32_t size = 0;
@@ -108,11 +80,11 @@ HV_HOST_DEVICE inline BeatenAt first_beaten(const RenderParams& params, const Ra
       const int32_t other_block = step.tet_block[other];
       if (other_block == block) continue;
       const float other_rank = tet_size_rank(step, other);
-      if (!tet_beats(other_rank, other_block, rank, block)) continue;
+      if (must_beat && !tet_beats(other_rank, other_block, rank, block)) continue;
       float s_lo, s_hi;
-      if (!ray_tet_interval(step, other, p0, ray.dir, s_lo, s_hi)) continue;
-      const float a = max_of(lo + s_lo, lo), b = min_of(lo + s_hi, hi);
-      if (!(b - a > min_len)) continue;
+      if (!tet_line_stretch(step, other, ray, s_lo, s_hi)) continue;
+      const float a = max_of(s_lo, lo), b = min_of(s_hi, hi);
+      if (!(b > a)) continue;
       if (a < best.t ||
           (a == best.t && tet_beats(other_rank, other_block, best_rank, best_block))) {
         best.tet = other;

@@ -15,6 +15,7 @@
 
 #include "core/hostdev.h"
 #include "core/math.h"
+#include "kernels/block_select.h"
 #include "kernels/bvh.h"
 #include "kernels/camera.h"
 #include "kernels/ray_amr.h"
@@ -40,8 +41,18 @@ HV_HOST_DEVICE inline void multi_pass_begin(const RenderParams& params, int px, 
   state.active = 1;
   const Ray ray = camera_ray(params.camera, px, py);
   // Blocks containing the eye have no front face before it: walk them from the eye first.
+  // Where blocks overlap, one walk from the winner at the eye follows them all (walk_tets).
+  const bool overlap = blocks_overlap_rule(params);
+  int32_t winner = -1;
+  for (uint64_t i = 0; overlap && i < params.camera_tets.size(); ++i) {
+    const int32_t tet = params.camera_tets[i];
+    if (winner < 0 || tet_beats(tet_size_rank(params.step, tet), params.step.tet_block[tet],
+                                tet_size_rank(params.step, winner), params.step.tet_block[winner]))
+      winner = tet;
+  }
   for (uint64_t i = 0; i < params.camera_tets.size() && !is_opaque(state.acc); ++i) {
     const int32_t tet = params.camera_tets[i];
+    if (overlap && tet != winner) continue;
     float s;
     Vec3f g;
     tet_point_values(params.step, tet, ray.origin, s, g);
@@ -67,6 +78,14 @@ HV_HOST_DEVICE inline bool multi_pass_peel(const RenderParams& params, int px, i
   if (hit.triangle < 0) {
     state.active = 0;
     return false;
+  }
+  if (hit.t < state.t_current && blocks_overlap_rule(params)) {
+    // A layer inside what the last walk covered: that walk followed every block the ray was
+    // in (walk_tets), this one's included, so there is nothing left to integrate here.
+    state.t_layer = hit.t;
+    state.last_triangle = hit.triangle;
+    ++state.stats.layers;
+    return true;
   }
   march_amr<S>(params, ray, state.t_current, hit.t, state.acc, state.stats);
   const StepView& step = params.step;

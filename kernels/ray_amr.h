@@ -75,7 +75,10 @@ HV_HOST_DEVICE inline LeafMarch march_leaf(const RenderParams& params, const Ray
   for (int32_t n = 0; n < params.max_walk_steps; ++n) {
     const Vec3f p = ray.origin + ray.dir * t;
     if (start_tet >= 0 && t >= probe_from) {
-      const int32_t cell = locate_by_walk(step, p, start_tet, params.max_walk_steps, stats);
+      int32_t cell = locate_by_walk(step, p, start_tet, params.max_walk_steps, stats);
+      // Several blocks: the leaf's one start cell lies in one of them, and a walk from it
+      // cannot reach the others; the tetrahedron BVH finds the point there.
+      if (cell < 0 && blocks_overlap_rule(params)) cell = locate_tet_exact(params, p, -1);
       if (cell >= 0) {
         m.cell = cell;
         m.t_cell = t;

@@ -90,6 +90,10 @@ struct RenderParams {
   Span<const int32_t> boundary_items;
   Span<const BvhNode> tet_bvh;
   Span<const int32_t> tet_items;
+  // Per tetrahedron, 1 where a tetrahedron of another block that beats it (the overlap rule,
+  // kernels/block_select.h) may overlap it (their boxes meet); empty with one block. Only these
+  // ask the BVH what takes over along the ray.
+  Span<const uint8_t> tet_contested;
   // Tetrahedra containing the camera origin, at most one per block (multi-pass starts a
   // layer at the eye for each: the camera may sit inside near-body blocks).
   Span<const int32_t> camera_tets;

@@ -83,16 +83,9 @@ TEST_CASE("two overlapping blocks render the overlap once", "[render][methods]")
       const int wrong = count_wrong(image, cam, union_box, margin, &covered, &over);
       CHECK(covered > 300);
       CHECK(over == 0);  // the overlap is never counted twice
-      // Single-pass may miss thin silhouette chords between its probes, and a block entered
-      // from outside in a KD leaf whose start cell lies in the other block (one start cell per
-      // leaf, paper 6.2.1).
-      if (method == Method::single_pass) {
-        WARN("single-pass, overlapping blocks, eye " << eye.x << ": " << wrong << " of " << covered
-                                                     << " pixels under-counted");
-        CHECK(wrong <= covered / 10);
-      } else {
-        CHECK(wrong == 0);
-      }
+      // Single-pass too: a block entered in a KD leaf whose start cell lies in the other block
+      // (one start cell per leaf, paper 6.2.1) is found through the tetrahedron BVH.
+      CHECK(wrong == 0);
       CHECK(image.stats.bound_hits == 0);
       if (method == Method::multi_pass) CHECK(image.stats.max_layers >= 2);
     }
@@ -119,13 +112,7 @@ TEST_CASE("camera inside a near-body block, and inside two overlapping blocks",
       int covered = 0, over = 0;
       const int wrong = count_wrong(image, cam, union_box, margin, &covered, &over);
       CHECK(over == 0);
-      if (method == Method::single_pass) {
-        WARN("single-pass, camera inside, eye " << eye.x << ": " << wrong << " of " << covered
-                                                << " pixels under-counted");
-        CHECK(wrong <= covered / 10);
-      } else {
-        CHECK(wrong == 0);
-      }
+      CHECK(wrong == 0);
       CHECK(image.stats.bound_hits == 0);
     }
   }
@@ -395,11 +382,9 @@ TEST_CASE("the finest block wins where blocks overlap: a fine block inside a coa
         }
       }
       CHECK(inside > 100);
-      if (method == Method::single_pass) {
-        CHECK(wrong <= inside / 10);
-      } else {
-        CHECK(wrong == 0);
-      }
+      // Single-pass too: a sample its leaf's start cell cannot reach by walking (it lies in
+      // the other block) is located through the tetrahedron BVH.
+      CHECK(wrong == 0);
       CHECK(image.stats.bound_hits == 0);
       // With the coarse values transparent, the image is the fine block's alone.
       settings = settings_for(method, 0.2f, 1.0f, 2, [](float s) {
@@ -433,6 +418,8 @@ TEST_CASE("a slice shows the finest block's values where blocks overlap",
   }
   CHECK(fine > 1000);
   CHECK(coarse > 1000);
+}
+
 TEST_CASE("AMR bricks bound every value sampled inside them; a NaN makes a brick unskippable",
           "[render][methods]") {
   StepArrays step = hybrid_fixture(2);

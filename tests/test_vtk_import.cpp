@@ -21,6 +21,7 @@
 #include <vtkPoints.h>
 #include <vtkStructuredData.h>
 #include <vtkUniformGrid.h>
+#include <vtkUnsignedCharArray.h>
 #include <vtkUnstructuredGrid.h>
 #include <vtkXMLImageDataWriter.h>
 #include <vtkXMLMultiBlockDataWriter.h>
@@ -411,6 +412,76 @@ TEST_CASE("unsupported cells are rejected by type and count, or skipped", "[vtk_
   REQUIRE(step.blocks[0].cell_count() == 5);
   CHECK(array_named(step.blocks[0].arrays, "cell_id").values ==
         std::vector<float>{100, 101, 102, 103, 104});
+}
+
+TEST_CASE("overset holes in a VTK-written .vtu (IBLANK, vtkGhostType) are removed",
+          "[vtk_import]") {
+  const std::string dir = scratch_dir("blanking");
+  auto read_with = [&](const std::string& file, vtkUnstructuredGrid* grid,
+                       const ImportOptions& options, ImportStats& stats) {
+    write_vtu(grid, dir + file + ".vtu");
+    write_pvd(dir + file + ".pvd", {{0, 0, file + ".vtu", ""}});
+    return read_step(open_series(dir + file + ".pvd"), 0, options, &stats);
+  };
+  auto cell_ids = [](const HybridStep& step) {
+    return array_named(step.blocks[0].arrays, "cell_id").values;
+  };
+  ImportOptions only_pressure;
+  only_pressure.fields = {"pressure", "cell_id"};
+  {
+    // Cell IBLANK: 0 is a hole, -1 (a fringe cell) and 1 stay; read whatever --fields says.
+    vtkNew<vtkUnstructuredGrid> grid = make_cells();
+    vtkNew<vtkIntArray> iblank;
+    iblank->SetName("IBLANK");
+    for (int v : {1, 0, -1, 1, 1}) iblank->InsertNextValue(v);
+    grid->GetCellData()->AddArray(iblank);
+    for (const ImportOptions& options : {ImportOptions{}, only_pressure}) {
+      ImportStats stats;
+      const HybridStep step = read_with("cell_iblank", grid, options, stats);
+      CHECK(stats.blanked_cells == 1);
+      CHECK(cell_ids(step) == std::vector<float>{100, 102, 103, 104});
+    }
+  }
+  {
+    // vtkGhostType: HIDDENCELL (32) goes, DUPLICATECELL (1) alone stays.
+    vtkNew<vtkUnstructuredGrid> grid = make_cells();
+    vtkNew<vtkUnsignedCharArray> ghost;
+    ghost->SetName("vtkGhostType");
+    for (int v : {1, 0, 0, 0, 32 | 1}) ghost->InsertNextValue(static_cast<unsigned char>(v));
+    grid->GetCellData()->AddArray(ghost);
+    ImportStats stats;
+    const HybridStep step = read_with("cell_ghost", grid, only_pressure, stats);
+    CHECK(stats.blanked_cells == 1);
+    CHECK(cell_ids(step) == std::vector<float>{100, 101, 102, 103});
+  }
+  {
+    // Point iblank 0, and a HIDDENPOINT (2) ghost point: every cell touching one goes.
+    vtkNew<vtkUnstructuredGrid> grid = make_cells();
+    vtkNew<vtkFloatArray> iblank;
+    iblank->SetName("iblank");
+    vtkNew<vtkUnsignedCharArray> ghost;
+    ghost->SetName("vtkGhostType");
+    for (vtkIdType p = 0; p < grid->GetNumberOfPoints(); ++p) {
+      iblank->InsertNextValue(p == 0 ? 0.0f : 1.0f);                       // the tetra's first node
+      ghost->InsertNextValue(static_cast<unsigned char>(p == 5 ? 2 : 0));  // the hexahedron's
+    }
+    grid->GetPointData()->AddArray(iblank);
+    grid->GetPointData()->AddArray(ghost);
+    ImportStats stats;
+    const HybridStep step = read_with("point_blank", grid, {}, stats);
+    CHECK(stats.blanked_cells == 2);
+    CHECK(cell_ids(step) == std::vector<float>{102, 103, 104});
+  }
+  {
+    vtkNew<vtkUnstructuredGrid> grid = make_cells();
+    vtkNew<vtkIntArray> iblank;
+    iblank->SetName("IBLANK");
+    for (int c = 0; c < 5; ++c) iblank->InsertNextValue(0);
+    grid->GetCellData()->AddArray(iblank);
+    ImportStats stats;
+    require_invalid([&] { read_with("all_blank", grid, {}, stats); },
+                    {"all_blank.vtu", "every cell is blanked"});
+  }
 }
 
 TEST_CASE("bad series indexes are refused naming the file and line", "[vtk_import]") {

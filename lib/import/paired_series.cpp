@@ -260,6 +260,7 @@ HybridStep read_paired_step(const PairedSeries& series, size_t step, const Impor
   if (stats != nullptr) {
     stats->flipped_cells += local.flipped_cells;
     stats->skipped_cells += local.skipped_cells;
+    stats->blanked_cells += local.blanked_cells;
     stats->seconds +=
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }

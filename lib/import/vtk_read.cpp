@@ -10,8 +10,10 @@
 #include <vtkCellArray.h>
 #include <vtkCellData.h>
 #include <vtkDataArraySelection.h>
+#include <vtkIdList.h>
 #include <vtkImageData.h>
 #include <vtkLogger.h>
+#include <vtkNew.h>
 #include <vtkObjectFactory.h>
 #include <vtkOutputWindow.h>
 #include <vtkPointData.h>
@@ -24,6 +26,7 @@
 
 #include "core/error.h"
 #include "core/parallel.h"
+#include "import/field_tools.h"
 #include "mesh/cell_orientation.h"
 
 namespace hv {
@@ -136,11 +139,16 @@ void collect_arrays(vtkFieldData* data, Association association, std::vector<Dat
   }
 }
 
+// Overset blanking is read whatever the fields asked for: an IBLANK array (any case) and VTK's
+// ghost array (vtkGhostType: HIDDENCELL on cells, HIDDENPOINT on points).
+constexpr char kVtkGhostName[] = "vtkGhostType";
+constexpr uint8_t kVtkHiddenCell = 32, kVtkHiddenPoint = 2;  // vtkDataSetAttributes
+
 void select_arrays(vtkDataArraySelection* selection, const ArrayWanted& wanted) {
   for (int i = 0; i < selection->GetNumberOfArrays(); ++i) {
     const char* name = selection->GetArrayName(i);
     if (name == nullptr) continue;
-    if (wanted.wants(name))
+    if (wanted.wants(name) || is_blanking_name(name) || std::string(name) == kVtkGhostName)
       selection->EnableArray(name);
     else
       selection->DisableArray(name);
@@ -196,6 +204,68 @@ std::vector<ArraySignature> declared_arrays(const VtkXmlFile& file) {
     found.insert(signature);
   }
   return {found.begin(), found.end()};
+}
+
+// Overset holes (docs/import-and-synth.md, "Blanking"): a cell goes where its cell IBLANK is 0
+// or its vtkGhostType has HIDDENCELL, or where any of its nodes has IBLANK 0 or HIDDENPOINT;
+// fringe values (IBLANK -1, 2) keep the cell. Clears keep[c] for those; returns how many of the
+// cells still kept it cleared.
+uint64_t blank_hole_cells(vtkUnstructuredGrid* grid, const std::string& path,
+                          std::vector<uint8_t>& keep) {
+  const vtkIdType cell_count = grid->GetNumberOfCells();
+  const vtkIdType point_count = grid->GetNumberOfPoints();
+  std::vector<uint8_t> hole_point;
+  auto scan = [&](vtkFieldData* data, vtkIdType count, bool cells) {
+    if (data == nullptr) return;
+    for (int i = 0; i < data->GetNumberOfArrays(); ++i) {
+      vtkDataArray* array = vtkDataArray::SafeDownCast(data->GetAbstractArray(i));
+      if (array == nullptr || array->GetName() == nullptr) continue;
+      const std::string name = array->GetName();
+      const bool ghost = name == kVtkGhostName, iblank = is_blanking_name(name);
+      if (!ghost && !iblank) continue;
+      if (array->GetNumberOfComponents() != 1 || array->GetNumberOfTuples() != count)
+        fail(ExitCode::invalid_input,
+             "{}: {} array '{}' has {} tuples of {} components, not {} of 1", path,
+             cells ? "cell" : "point", name, array->GetNumberOfTuples(),
+             array->GetNumberOfComponents(), count);
+      const uint8_t hidden = cells ? kVtkHiddenCell : kVtkHiddenPoint;
+      for (vtkIdType k = 0; k < count; ++k) {
+        const double v = array->GetComponent(k, 0);
+        const bool hole = ghost ? (static_cast<uint32_t>(v) & hidden) != 0 : v == 0.0;
+        if (!hole) continue;
+        if (cells) {
+          if (keep[static_cast<size_t>(k)] == 1) keep[static_cast<size_t>(k)] = 2;
+        } else {
+          if (hole_point.empty()) hole_point.assign(static_cast<size_t>(count), 0);
+          hole_point[static_cast<size_t>(k)] = 1;
+        }
+      }
+    }
+  };
+  scan(grid->GetCellData(), cell_count, true);
+  scan(grid->GetPointData(), point_count, false);
+  if (!hole_point.empty()) {
+    vtkNew<vtkIdList> ids;
+    for (vtkIdType c = 0; c < cell_count; ++c) {
+      if (keep[static_cast<size_t>(c)] != 1) continue;
+      grid->GetCellPoints(c, ids);
+      for (vtkIdType k = 0; k < ids->GetNumberOfIds(); ++k) {
+        const vtkIdType p = ids->GetId(k);
+        if (p >= 0 && p < point_count && hole_point[static_cast<size_t>(p)]) {
+          keep[static_cast<size_t>(c)] = 2;
+          break;
+        }
+      }
+    }
+  }
+  uint64_t blanked = 0;
+  for (uint8_t& k : keep) {
+    if (k == 2) {
+      k = 0;
+      ++blanked;
+    }
+  }
+  return blanked;
 }
 
 // ---- near-body blocks --------------------------------------------------------------------------
@@ -286,10 +356,15 @@ NearBodyBlock read_vtu_block(const std::string& path, const std::string& name,
   for (const auto& entry : unsupported) skipped += entry.second;
   if (skipped == static_cast<uint64_t>(cell_count))
     fail(ExitCode::invalid_input, "{}: all {} cells are of unsupported types", path, cell_count);
+  const uint64_t blanked = blank_hole_cells(grid, path, keep);
+  const uint64_t dropped = skipped + blanked;
+  if (dropped == static_cast<uint64_t>(cell_count))
+    fail(ExitCode::invalid_input, "{}: every cell is blanked (IBLANK 0 or vtkGhostType hidden)",
+         path);
 
   const int64_t connectivity_size = connectivity->GetNumberOfTuples();
-  block.cell_types.reserve(static_cast<size_t>(cell_count) - skipped);
-  block.cell_offsets.reserve(static_cast<size_t>(cell_count) - skipped + 1);
+  block.cell_types.reserve(static_cast<size_t>(cell_count) - dropped);
+  block.cell_offsets.reserve(static_cast<size_t>(cell_count) - dropped + 1);
   block.connectivity.reserve(static_cast<size_t>(connectivity_size));
   for (vtkIdType c = 0; c < cell_count; ++c) {
     if (!keep[static_cast<size_t>(c)]) continue;
@@ -310,9 +385,9 @@ NearBodyBlock read_vtu_block(const std::string& path, const std::string& name,
   std::vector<DataArray> cell_arrays;
   collect_arrays(grid->GetCellData(), Association::cell, cell_arrays);
   for (DataArray& array : cell_arrays) {
-    if (skipped > 0 && array.tuple_count() == static_cast<uint64_t>(cell_count)) {
+    if (dropped > 0 && array.tuple_count() == static_cast<uint64_t>(cell_count)) {
       std::vector<float> kept;
-      kept.reserve((static_cast<size_t>(cell_count) - skipped) * array.components);
+      kept.reserve((static_cast<size_t>(cell_count) - dropped) * array.components);
       for (vtkIdType c = 0; c < cell_count; ++c)
         if (keep[static_cast<size_t>(c)])
           kept.insert(kept.end(), array.values.begin() + c * array.components,
@@ -334,6 +409,8 @@ NearBodyBlock read_vtu_block(const std::string& path, const std::string& name,
     spdlog::debug("{}: {} inverted cells whose neighbours say they are tangled, not mirrored", path,
                   orientation.inverted);
   if (skipped > 0) spdlog::info("{}: skipped {} cells of unsupported type", path, skipped);
+  if (blanked > 0) spdlog::info("{}: removed {} blanked (hole) cells", path, blanked);
+  counters.blanked_cells += blanked;
 
   HybridStep single;
   single.blocks.push_back(std::move(block));

@@ -24,6 +24,7 @@ struct ArrayWanted {
 struct FileCounters {
   uint64_t flipped_cells = 0;
   uint64_t skipped_cells = 0;
+  uint64_t blanked_cells = 0;  // overset holes removed (IBLANK 0, vtkGhostType hidden)
 };
 
 // Reads one .vtu as a block named `name`: cells of unsupported type rejected (named by type and

@@ -322,6 +322,7 @@ HybridStep read_step(const Series& series, size_t step_index, const ImportOption
   if (stats != nullptr) {
     stats->flipped_cells += counters.flipped_cells;
     stats->skipped_cells += counters.skipped_cells;
+    stats->blanked_cells += counters.blanked_cells;
     stats->seconds +=
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }

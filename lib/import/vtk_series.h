@@ -41,6 +41,7 @@ Series open_series(const std::string& pvd_path);
 struct ImportStats {
   uint64_t flipped_cells = 0;  // cells whose orientation was reversed (negative volume)
   uint64_t skipped_cells = 0;  // unsupported cells dropped (skip_unsupported_cells)
+  uint64_t blanked_cells = 0;  // overset holes removed (IBLANK 0, vtkGhostType hidden)
   double seconds = 0;          // wall time of read_step
 };
 

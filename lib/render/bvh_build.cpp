@@ -5,6 +5,8 @@
 #include <numeric>
 
 #include "core/error.h"
+#include "core/parallel.h"
+#include "kernels/block_select.h"
 
 namespace hv {
 
@@ -112,6 +114,44 @@ Bvh build_tet_bvh(const StepView& step) {
   std::vector<int32_t> blocks(step.tet_block.begin(), step.tet_block.end());
   HV_CHECK(std::is_sorted(blocks.begin(), blocks.end()));
   return build_bvh(boxes, &blocks);
+}
+
+std::vector<uint8_t> contested_tets(const StepView& step, const Bvh& tet_bvh) {
+  const size_t n = step.tets.size();
+  if (step.block_count <= 1 || step.tet_block.size() != n || tet_bvh.nodes.empty()) return {};
+  std::vector<uint8_t> contested(n, 0);
+  parallel_for(
+      0, int64_t(n),
+      [&](int64_t i) {
+        const int32_t tet = int32_t(i), block = step.tet_block[tet];
+        const float rank = tet_size_rank(step, tet);
+        Box3f box;
+        for (int k = 0; k < 4; ++k) box.extend(step.vertices[step.tets[tet].v[k]]);
+        box = padded(box, 1e-4f);
+        std::vector<int32_t> stack{0};
+        while (!stack.empty() && !contested[tet]) {
+          const BvhNode& node = tet_bvh.nodes[stack.back()];
+          stack.pop_back();
+          if (!node.bounds.overlaps(box)) continue;
+          if (node.count <= 0) {
+            if (node.count < 0 && -node.count - 1 == block) continue;  // its own block
+            stack.push_back(node.first);
+            stack.push_back(node.first + 1);
+            continue;
+          }
+          for (int32_t k = 0; k < node.count; ++k) {
+            const int32_t other = tet_bvh.items[node.first + k];
+            const int32_t other_block = step.tet_block[other];
+            if (other_block != block &&
+                tet_beats(tet_size_rank(step, other), other_block, rank, block)) {
+              contested[tet] = 1;
+              break;
+            }
+          }
+        }
+      },
+      256);
+  return contested;
 }
 
 }  // namespace hv

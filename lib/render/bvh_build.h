@@ -31,4 +31,8 @@ Bvh build_bvh(const std::vector<Box3f>& boxes, const std::vector<int32_t>* group
 Bvh build_boundary_bvh(const StepView& step);
 Bvh build_tet_bvh(const StepView& step);
 
+// Per tetrahedron, 1 where the box of a tetrahedron of another block that beats it (the overlap
+// rule, kernels/block_select.h) meets its own (RenderParams::tet_contested); empty for one block.
+std::vector<uint8_t> contested_tets(const StepView& step, const Bvh& tet_bvh);
+
 }  // namespace hv

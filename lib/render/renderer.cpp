@@ -30,7 +30,8 @@ struct StepState {
   StepView step;
   bool has_step = false;
   Bvh boundary_bvh;
-  Bvh tet_bvh;  // built on first need (reference, or a camera inside the near-body grid)
+  Bvh tet_bvh;  // built on first need (reference, several blocks, a camera inside the grid)
+  std::vector<uint8_t> tet_contested;  // with several blocks (kernels/block_select.h)
   bool tet_bvh_built = false;
   Box3f near_body_box;
   bool kd_has_start_tets = false;
@@ -175,10 +176,12 @@ PreparedFrame Renderer::prepare(const CameraView& camera, const RenderSettings& 
       (settings.method == Method::multi_pass && s.near_body_box.contains(camera.origin));
   if (needs_tet_bvh && step.has_near_body() && !s.tet_bvh_built) {
     s.tet_bvh = build_tet_bvh(step);
+    s.tet_contested = contested_tets(step, s.tet_bvh);
     s.tet_bvh_built = true;
   }
   params.tet_bvh = make_span(s.tet_bvh.nodes);
   params.tet_items = make_span(s.tet_bvh.items);
+  params.tet_contested = make_span(s.tet_contested);
   if (settings.method == Method::multi_pass && s.tet_bvh_built &&
       s.near_body_box.contains(camera.origin)) {
     const int32_t blocks = std::max<int32_t>(step.block_count, 1);

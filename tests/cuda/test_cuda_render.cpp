@@ -5,11 +5,11 @@
 
 #include <catch2/catch.hpp>
 
-#include "../render_fixtures.h"
 #include "core/error.h"
 #include "cuda_or_skip.h"
 #include "cuda_render_fixture.h"
 #include "render/cuda_device.h"
+#include "render_fixtures.h"
 #include "stream/cuda_device_level.h"
 #include "stream/step_cache.h"
 

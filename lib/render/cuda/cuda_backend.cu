@@ -70,6 +70,7 @@ struct CudaState {
   DeviceArray<AtlasCorner> atlas_corners;
   DeviceArray<BvhNode> boundary_nodes, tet_nodes;
   DeviceArray<int32_t> boundary_items, tet_items, camera_tets;
+  DeviceArray<uint8_t> tet_contested;
   DeviceArray<Vec4f> tf, rgba;
   DeviceArray<float> depth;
   DeviceArray<MultiPassRay> rays;
@@ -216,11 +217,13 @@ class CudaBackend final : public Backend {
     s.boundary_items.mirror(host_params.boundary_items, s.stream);
     s.tet_nodes.mirror(host_params.tet_bvh, s.stream);
     s.tet_items.mirror(host_params.tet_items, s.stream);
+    s.tet_contested.mirror(host_params.tet_contested, s.stream);
     s.camera_tets.assign(host_params.camera_tets, s.stream);
     params.boundary_bvh = s.boundary_nodes.span();
     params.boundary_items = s.boundary_items.span();
     params.tet_bvh = s.tet_nodes.span();
     params.tet_items = s.tet_items.span();
+    params.tet_contested = s.tet_contested.span();
     params.camera_tets = s.camera_tets.span();
     s.rgba.reserve(pixels);
     s.depth.reserve(pixels);
