@@ -28,6 +28,7 @@
 #include "core/math.h"
 #include "kernels/render_params.h"
 #include "kernels/step_view.h"
+#include "kernels/tet_geometry.h"
 
 namespace hv {
 
@@ -171,6 +172,37 @@ HV_HOST_DEVICE inline TetSideSigns tet_side_signs(const StepView& step, const Te
   return signs;
 }
 
+// The two faces the (perturbed) line passes, by the exact signs: one with all three directed
+// edges positive, one with all negative. For a positive cell the positive one is where the line
+// leaves it (ahead) and the negative one where it enters (behind); an inverted (tangled) cell
+// has them the other way round. False where the line misses the cell.
+struct LineFaces {
+  int32_t behind = -1, ahead = -1;
+  int32_t behind_direction = -1, ahead_direction = 1;  // the face_crossing sign of each
+};
+
+HV_HOST_DEVICE inline bool tet_line_faces(const StepView& step, const Tet& tet, const Ray& ray,
+                                          LineFaces& faces) {
+  const TetSideSigns signs = tet_side_signs(step, tet, ray);
+  int32_t face_pos = -1, face_neg = -1;
+  for (int f = 0; f < 4; ++f) {
+    int a, b, c;
+    tet_face_vertices(f, a, b, c);
+    const int32_t sab = signs.directed(a, b), sbc = signs.directed(b, c),
+                  sca = signs.directed(c, a);
+    if (sab > 0 && sbc > 0 && sca > 0) face_pos = f;
+    if (sab < 0 && sbc < 0 && sca < 0) face_neg = f;
+  }
+  if (face_pos < 0 || face_neg < 0) return false;
+  const bool inverted = orient3d(step.vertices[tet.v[0]], step.vertices[tet.v[1]],
+                                 step.vertices[tet.v[2]], step.vertices[tet.v[3]]) < 0.0f;
+  faces.ahead = inverted ? face_neg : face_pos;
+  faces.behind = inverted ? face_pos : face_neg;
+  faces.ahead_direction = inverted ? -1 : 1;
+  faces.behind_direction = -faces.ahead_direction;
+  return true;
+}
+
 // The face a walk leaves a tetrahedron through, by the exact signs (perturbed as above, the
 // ray never meets an edge): a line that meets a tetrahedron lies inside the projections of
 // exactly two of its faces, one it passes counter-clockwise (all three directed edges +1: the
@@ -262,6 +294,14 @@ HV_HOST_DEVICE inline TetExit face_crossing(const StepView& step, const Tet& tet
 HV_HOST_DEVICE inline TetExit tet_exit(const StepView& step, int32_t tet_id, int32_t entry_face,
                                        const Ray& ray) {
   const Tet tet = step.tets[tet_id];
+  if (entry_face < 0) {
+    // Starting inside, the walk leaves through the face of the line that lies ahead (the
+    // backward one of an inverted cell), so that its stretch is the cell's stretch of the line
+    // (tet_line_stretch), which the overlap rule compares.
+    LineFaces faces;
+    if (tet_line_faces(step, tet, ray, faces))
+      return face_crossing(step, tet, faces.ahead, faces.ahead_direction, ray);
+  }
   const ExitFace chosen = tet_exit_face(step, tet, entry_face, ray);
   if (chosen.face >= 0) return face_crossing(step, tet, chosen.face, chosen.direction, ray);
   TetExit exit;
@@ -294,28 +334,19 @@ HV_HOST_DEVICE inline TetExit tet_exit(const StepView& step, int32_t tet_id, int
   return exit;
 }
 
-// The stretch [t_lo, t_hi] of the ray's line inside tetrahedron `tet_id`, by the exact signs:
-// the line passes one face with all three directed edges positive and one with all negative;
-// the distances come from face_crossing, so a tetrahedron's stretch begins exactly where its
-// neighbour's, computed for the shared face, ends. False where the (perturbed) line misses it.
+// The stretch [t_lo, t_hi] of the ray's line inside tetrahedron `tet_id`: the distances where
+// it crosses the face behind and the face ahead (tet_line_faces), from face_crossing, so a
+// tetrahedron's stretch begins exactly where its neighbour's, computed for the shared face,
+// ends, and ends where a walk inside it leaves it. On a sliver the rounded distances may come
+// out in the wrong order (t_lo > t_hi): such a stretch is empty, as the walk would find it (it
+// leaves at once). False where the (perturbed) line misses the tetrahedron.
 HV_HOST_DEVICE inline bool tet_line_stretch(const StepView& step, int32_t tet_id, const Ray& ray,
                                             float& t_lo, float& t_hi) {
   const Tet tet = step.tets[tet_id];
-  const TetSideSigns signs = tet_side_signs(step, tet, ray);
-  int32_t face_pos = -1, face_neg = -1;
-  for (int f = 0; f < 4; ++f) {
-    int a, b, c;
-    tet_face_vertices(f, a, b, c);
-    const int32_t sab = signs.directed(a, b), sbc = signs.directed(b, c),
-                  sca = signs.directed(c, a);
-    if (sab > 0 && sbc > 0 && sca > 0) face_pos = f;
-    if (sab < 0 && sbc < 0 && sca < 0) face_neg = f;
-  }
-  if (face_pos < 0 || face_neg < 0) return false;
-  const float t_pos = face_crossing(step, tet, face_pos, 1, ray).t;
-  const float t_neg = face_crossing(step, tet, face_neg, -1, ray).t;
-  t_lo = min_of(t_pos, t_neg);
-  t_hi = max_of(t_pos, t_neg);
+  LineFaces faces;
+  if (!tet_line_faces(step, tet, ray, faces)) return false;
+  t_lo = face_crossing(step, tet, faces.behind, faces.behind_direction, ray).t;
+  t_hi = face_crossing(step, tet, faces.ahead, faces.ahead_direction, ray).t;
   return true;
 }
 

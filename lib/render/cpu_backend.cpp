@@ -4,6 +4,8 @@
 #include <atomic>
 #include <vector>
 
+#include <spdlog/spdlog.h>
+
 #include "core/parallel.h"
 #include "render/backend.h"
 #include "render/frame_driver.h"
@@ -92,6 +94,10 @@ class CpuLaunch {
         tile_steps += stats.steps;
         tile_bounds += stats.bound_hits;
         tile_bound_rays += stats.bound_hits > 0 ? 1 : 0;
+        // Which rays, for whoever looks into one (-v): the frame's warning gives the count.
+        if (stats.bound_hits > 0)
+          spdlog::debug("pixel ({}, {}): {} walk(s) stopped at a walk bound", px, py,
+                        stats.bound_hits);
         tile_layers = std::max(tile_layers, static_cast<int32_t>(stats.layers));
       });
       nan_samples_ += tile_nan;

@@ -41,11 +41,14 @@ struct DeviceArray {
       HV_CUDA_CHECK(
           cudaMemcpyAsync(ptr, host.data(), count * sizeof(T), cudaMemcpyHostToDevice, stream));
   }
-  // Uploads only when the host array is another one than last time.
+  // Uploads only when the host array is another one than last time (since forget()).
   void mirror(Span<const T> host, cudaStream_t stream) {
     if (host.data() == source && host.size() == count) return;
     assign(host, stream);
   }
+  // A new step's host arrays may reuse the freed ones' addresses and sizes: the next mirror
+  // uploads whatever it is given.
+  void forget() { source = nullptr; }
   Span<const T> span() const { return {ptr, count}; }
   ~DeviceArray() {
     if (ptr != nullptr) cudaFree(ptr);
@@ -171,6 +174,12 @@ class CudaBackend final : public Backend {
     const auto start = std::chrono::steady_clock::now();
     s.times = DeviceTimes{};
     s.step = DeviceStep{};
+    // The Renderer builds the step's hierarchies anew (set_step, then on first need).
+    s.boundary_nodes.forget();
+    s.boundary_items.forget();
+    s.tet_nodes.forget();
+    s.tet_items.forget();
+    s.tet_contested.forget();
     s.textures = s.storage != AmrStorage::linear && host.has_amr();
     if (s.textures) {
       s.amr.build(host, s.storage == AmrStorage::packed, s.stream);
