@@ -63,6 +63,12 @@ find_package(OpenImageIO CONFIG REQUIRED)
 find_package(VTK 9.1 REQUIRED COMPONENTS CommonCore CommonDataModel IOXML IOAMR)
 find_path(HV_XXHASH_INCLUDE xxhash.h REQUIRED)
 find_library(HV_XXHASH_LIB xxhash REQUIRED)
+# The compressors of VTK XML's binary blocks: the pre-scan decompresses the last block of a
+# cell offsets array (VTK sizes the connectivity by its last value).
+find_package(ZLIB REQUIRED)
+find_package(LibLZMA REQUIRED)
+find_path(HV_LZ4_INCLUDE lz4.h REQUIRED)
+find_library(HV_LZ4_LIB lz4 REQUIRED)
 
 # ---- warnings ------------------------------------------------------------------------------
 add_library(hv_warnings INTERFACE)

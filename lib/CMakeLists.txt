@@ -31,7 +31,8 @@ hv_library(hv_preprocess preprocess PUBLIC hv_store)
 # serial HDF5), AMReX plotfiles directly, and their pairing into one series.
 find_path(HV_CGNS_INCLUDE cgnslib.h REQUIRED)
 find_library(HV_CGNS_LIB cgns REQUIRED)
-hv_library(hv_import import PUBLIC hv_preprocess PRIVATE ${VTK_LIBRARIES} ${HV_CGNS_LIB})
+hv_library(hv_import import PUBLIC hv_preprocess
+  PRIVATE ${VTK_LIBRARIES} ${HV_CGNS_LIB} ZLIB::ZLIB LibLZMA::LibLZMA ${HV_LZ4_LIB})
 if(NOT "${HV_CGNS_INCLUDE}" STREQUAL "/usr/include")
   target_include_directories(hv_import PRIVATE ${HV_CGNS_INCLUDE})
 endif()

@@ -4,6 +4,7 @@
 #include <cgns_io.h>
 #include <cgnslib.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -258,6 +259,33 @@ TEST_CASE("malformed CGNS files exit 3 naming the file and the node", "[cgns][cg
     resize_node(field, "/Base/Box/Flow/p", 7);
     cases.push_back({"field_size", field, {"/Base/Box/Flow/p", "counts disagree"}, ""});
   }
+  {
+    // An ADF file whose root node's sub-node table claims 40 entries where the node header
+    // allows 8: the CGNS library's ADF code would read all 40 into a buffer of 8 (a fuzzing
+    // finding: a heap overflow in ADFI_read_sub_node_table). hv refuses it first.
+    HV_CG(cg_set_file_type(CG_FILE_ADF));
+    const std::string adf = write_box(dir + "/adf_table.cgns");
+    HV_CG(cg_set_file_type(CG_FILE_HDF5));
+    std::fstream f(adf, std::ios::in | std::ios::out | std::ios::binary);
+    auto hex = [&](uint64_t at, int digits) {
+      std::string text(size_t(digits), '\0');
+      f.seekg(std::streamoff(at));
+      f.read(text.data(), digits);
+      return std::stoull(text, nullptr, 16);
+    };
+    constexpr uint64_t kRoot = 266;    // the root node header (after file header and free chunks)
+    REQUIRE(hex(kRoot + 76, 8) == 8);  // entries_for_sub_nodes
+    const uint64_t table = hex(kRoot + 84, 8) * 4096 + hex(kRoot + 92, 4);
+    const uint64_t end = table + 16 + 44 * 40;
+    char pointer[13] = {};
+    std::snprintf(pointer, sizeof pointer, "%08llX%04llX", (unsigned long long)(end / 4096),
+                  (unsigned long long)(end % 4096));
+    f.seekp(std::streamoff(table + 4));
+    f.write(pointer, 12);
+    f.close();
+    cases.push_back(
+        {"adf_table", adf, {"ADF node /", "sub-node table of 40 entries", "header says 8"}, ""});
+  }
   for (const Case& c : cases) expect_invalid(c, dir);
 }
 
@@ -278,7 +306,8 @@ TEST_CASE("malformed plotfiles and unpaired series exit 3 naming the file",
     fs::copy(fixture.plotfiles[0], target, fs::copy_options::recursive);
     return target;
   };
-  auto rewrite = [](const std::string& path, const std::function<std::string(const std::string&)>& edit) {
+  auto rewrite = [](const std::string& path,
+                    const std::function<std::string(const std::string&)>& edit) {
     std::ifstream in(path, std::ios::binary);
     std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     in.close();

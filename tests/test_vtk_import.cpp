@@ -197,6 +197,39 @@ void write_pvd(const std::string& path, const std::vector<PvdItem>& items) {
 }
 
 // Runs `body`, which must throw hv::Error with exit code 3 and a message holding every piece.
+std::string base64_encode(const std::string& bytes) {
+  static const char* kDigits = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  for (size_t i = 0; i < bytes.size(); i += 3) {
+    uint32_t v = uint32_t(uint8_t(bytes[i])) << 16;
+    if (i + 1 < bytes.size()) v |= uint32_t(uint8_t(bytes[i + 1])) << 8;
+    if (i + 2 < bytes.size()) v |= uint32_t(uint8_t(bytes[i + 2]));
+    out += kDigits[(v >> 18) & 63];
+    out += kDigits[(v >> 12) & 63];
+    out += i + 1 < bytes.size() ? kDigits[(v >> 6) & 63] : '=';
+    out += i + 2 < bytes.size() ? kDigits[v & 63] : '=';
+  }
+  return out;
+}
+
+std::string base64_decode(const std::string& text) {
+  auto value = [](char c) -> uint32_t {
+    if (c >= 'A' && c <= 'Z') return uint32_t(c - 'A');
+    if (c >= 'a' && c <= 'z') return uint32_t(c - 'a' + 26);
+    if (c >= '0' && c <= '9') return uint32_t(c - '0' + 52);
+    return c == '+' ? 62 : c == '/' ? 63 : 0;
+  };
+  std::string out;
+  for (size_t i = 0; i + 3 < text.size(); i += 4) {
+    const uint32_t v = value(text[i]) << 18 | value(text[i + 1]) << 12 | value(text[i + 2]) << 6 |
+                       value(text[i + 3]);
+    out += char((v >> 16) & 0xff);
+    out += char((v >> 8) & 0xff);
+    out += char(v & 0xff);
+  }
+  return out;
+}
+
 void require_invalid(const std::function<void()>& body, const std::vector<std::string>& pieces) {
   try {
     body();
@@ -467,8 +500,14 @@ TEST_CASE("bad data files are refused with exit 3 naming the file", "[vtk_import
   }
   write_vtu(grid, dir + "good_raw.vtu", Mode::raw);
   const std::string good_raw = read_text(dir + "good_raw.vtu");
+  write_vtu(grid, dir + "good_binary.vtu", Mode::binary);
+  const std::string good_binary = read_text(dir + "good_binary.vtu");
+  write_vtu(grid, dir + "good_ascii.vtu", Mode::ascii);
+  const std::string good_ascii = read_text(dir + "good_ascii.vtu");
   SECTION("declared counts larger than the data") {
-    for (const std::string* source : {&good, &good_raw}) {
+    // Appended (base64, raw) and inline (base64, ASCII) data: each is checked before VTK
+    // allocates what the counts declare.
+    for (const std::string* source : {&good, &good_raw, &good_binary, &good_ascii}) {
       std::string text = *source;
       const size_t at = text.find("NumberOfPoints=\"");
       REQUIRE(at != std::string::npos);
@@ -489,6 +528,57 @@ TEST_CASE("bad data files are refused with exit 3 naming the file", "[vtk_import
       require_invalid([&] { read_step(series_of("corrupt.vtu"), 0, {}); },
                       {"corrupt.vtu", "DataArray 'velocity'", "corrupt compression header"});
     }
+  }
+  SECTION("a compressed block that claims more than its compressed bytes can hold") {
+    // VTK would allocate the 2 GiB the header claims before decompressing anything (found by
+    // fuzzing). The connectivity array has no count of its own to compare with.
+    const int header = good_raw.find("header_type=\"UInt64\"") != std::string::npos ? 8 : 4;
+    auto set_word = [&](std::string& bytes, size_t at, uint64_t value) {
+      for (int b = 0; b < header; ++b) bytes[at + size_t(b)] = char((value >> (8 * b)) & 0xff);
+    };
+    {  // appended raw: the header words in place
+      std::string text = good_raw;
+      const size_t tag = text.find("Name=\"connectivity\"");
+      REQUIRE(tag != std::string::npos);
+      const size_t offset = std::stoul(text.substr(text.find("offset=\"", tag) + 8));
+      const size_t at = text.find('_', text.find("<AppendedData")) + 1 + offset;
+      set_word(text, at, 1);                           // one block
+      set_word(text, at + header, uint64_t(1) << 31);  // of 2 GiB
+      set_word(text, at + 2 * header, 0);              // and no partial last block
+      write_text(dir + "claim.vtu", text);
+      require_invalid([&] { read_step(series_of("claim.vtu"), 0, {}); },
+                      {"claim.vtu", "DataArray 'connectivity'",
+                       "block 0 declares 2147483648 uncompressed bytes", "vtkZLibDataCompressor"});
+    }
+    {  // inline base64: the header is a base64 unit of its own, decoded, changed, re-encoded
+      std::string text = good_binary;
+      const size_t tag = text.find("Name=\"connectivity\"");
+      REQUIRE(tag != std::string::npos);
+      const size_t at = text.find_first_not_of(" \n", text.find('>', tag) + 1);
+      const size_t chars = (size_t(4 * header) + 2) / 3 * 4;  // 3 words and one block size
+      std::string words = base64_decode(text.substr(at, chars));
+      REQUIRE(words.size() >= size_t(4 * header));
+      words.resize(size_t(4 * header));
+      REQUIRE(words[0] == 1);  // one block
+      set_word(words, size_t(header), uint64_t(1) << 31);
+      set_word(words, size_t(2 * header), 0);
+      text.replace(at, chars, base64_encode(words));
+      write_text(dir + "claim_inline.vtu", text);
+      require_invalid([&] { read_step(series_of("claim_inline.vtu"), 0, {}); },
+                      {"claim_inline.vtu", "DataArray 'connectivity'",
+                       "block 0 declares 2147483648 uncompressed bytes", "vtkZLibDataCompressor"});
+    }
+  }
+  SECTION("inline compressed blocks larger than the data present") {
+    std::string text = good_binary;
+    const size_t tag = text.find("Name=\"connectivity\"");
+    const size_t at = text.find_first_not_of(" \n", text.find('>', tag) + 1);
+    const size_t end = text.find('<', at);
+    text.erase(at + (end - at) / 2, (end - at) / 2 - 20);  // cut the data after its header
+    write_text(dir + "short_inline.vtu", text);
+    require_invalid(
+        [&] { read_step(series_of("short_inline.vtu"), 0, {}); },
+        {"short_inline.vtu", "DataArray 'connectivity'", "compressed blocks need more"});
   }
   SECTION("truncated raw appended data") {
     write_text(dir + "cut.vtu", good_raw.substr(0, good_raw.size() - 300));

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <vector>
 
 #include "core/error.h"
@@ -55,6 +56,174 @@ uint64_t hdf5_declared_end(std::ifstream& in, uint64_t offset, uint64_t* base_ad
   return 0;
 }
 
+// The tables of an ADF file, checked the way the CGNS library's ADF code will read them
+// (ADF_internals of CGNS 3 and 4; the layout is public in its header): the library allocates
+// a node's sub-node table from the count in the node's header (`entries_for_sub_nodes`), then
+// reads as many entries as the table's own chunk length holds, and lists `num_sub_nodes` of
+// them; a data chunk table likewise. A file whose counts disagree overruns the library's heap
+// buffer (found by fuzzing), so every node reachable from the root is checked first: its
+// header tags, num_sub_nodes <= the entries its table holds <= entries_for_sub_nodes, the
+// tables' tags, and that everything lies inside the file.
+class AdfCheck {
+ public:
+  AdfCheck(std::ifstream& in, const std::string& path, uint64_t size)
+      : in_(in), path_(path), size_(size) {}
+
+  void run() {
+    const std::string header = read(0, kFileHeader, "the file header");
+    // Version A (what CGNS writes) stores every number and disk pointer as ASCII hex; the
+    // library reads other versions' pointers as binary, a layout hv does not check.
+    if (header[25] != 'A')
+      fail(ExitCode::invalid_input,
+           "{}: ADF database version '{}' (byte 25), hv reads version A (what the CGNS library "
+           "writes)",
+           path_, header.substr(25, 6));
+    if (header.compare(4, 12, "ADF Database") != 0 || header.compare(130, 4, "AdF4") != 0 ||
+        header.compare(182, 4, "AdF5") != 0)
+      fail(ExitCode::invalid_input, "{}: corrupt ADF file header (its tags are not in place)",
+           path_);
+    std::vector<uint64_t> pending = {pointer(header, 134, "the root node pointer", "/")};
+    std::vector<std::string> paths = {""};
+    std::set<uint64_t> seen;
+    while (!pending.empty()) {
+      const uint64_t at = pending.back();
+      const std::string where = paths.back();
+      pending.pop_back();
+      paths.pop_back();
+      // A node reached twice is a cycle or a shared child: the library would walk it again.
+      if (!seen.insert(at).second) bad(where, at, "is reached twice (a cycle in the node tree)");
+      node(at, where, pending, paths);
+    }
+  }
+
+ private:
+  static constexpr uint64_t kBlock = 4096;          // DISK_BLOCK_SIZE
+  static constexpr size_t kFileHeader = 186;        // FILE_HEADER_SIZE
+  static constexpr size_t kNodeHeader = 246;        // NODE_HEADER_SIZE
+  static constexpr size_t kTagPointer = 4 + 12;     // TAG_SIZE + DISK_POINTER_SIZE
+  static constexpr size_t kSubNodeEntry = 32 + 12;  // ADF_NAME_LENGTH + DISK_POINTER_SIZE
+  static constexpr size_t kDataChunkEntry = 2 * 12;
+
+  std::string read(uint64_t at, uint64_t count, const std::string& what) {
+    if (at > size_ || count > size_ - at)
+      fail(ExitCode::invalid_input,
+           "{}: {} ({} bytes at byte {}) lies past the end of the ADF file ({} bytes); the file "
+           "is truncated or corrupt",
+           path_, what, count, at, size_);
+    std::string bytes(static_cast<size_t>(count), '\0');
+    in_.clear();
+    in_.seekg(static_cast<std::streamoff>(at));
+    in_.read(bytes.data(), static_cast<std::streamsize>(count));
+    if (static_cast<uint64_t>(in_.gcount()) != count)
+      fail(ExitCode::invalid_input, "{}: cannot read {} at byte {}", path_, what, at);
+    return bytes;
+  }
+
+  bool hex(const std::string& bytes, size_t at, size_t digits, uint64_t& value) const {
+    value = 0;
+    for (size_t i = at; i < at + digits; ++i) {
+      const char c = bytes[i];
+      int v = 0;
+      if (c >= '0' && c <= '9')
+        v = c - '0';
+      else if (c >= 'A' && c <= 'F')
+        v = c - 'A' + 10;
+      else if (c >= 'a' && c <= 'f')
+        v = c - 'a' + 10;
+      else
+        return false;
+      value = value * 16 + static_cast<uint64_t>(v);
+    }
+    return true;
+  }
+
+  uint64_t count(const std::string& header, size_t at, const std::string& where, uint64_t node,
+                 const char* what) {
+    uint64_t value = 0;
+    if (!hex(header, at, 8, value)) bad(where, node, fmt::format("{} is not a hex count", what));
+    return value;
+  }
+
+  // A disk pointer: 8 hex digits of block, 4 of offset within it (at most one block).
+  uint64_t pointer(const std::string& bytes, size_t at, const char* what, const std::string& where,
+                   uint64_t node = 0) {
+    uint64_t block = 0, offset = 0;
+    if (!hex(bytes, at, 8, block) || !hex(bytes, at + 8, 4, offset) || offset > kBlock)
+      bad(where, node, fmt::format("{} '{}' is not a disk pointer", what, bytes.substr(at, 12)));
+    return block * kBlock + offset;
+  }
+
+  [[noreturn]] void bad(const std::string& where, uint64_t at, const std::string& what) const {
+    fail(ExitCode::invalid_input,
+         "{}: ADF node {} (header at byte {}) {}; the file is corrupt or crafted, and the CGNS "
+         "library would overrun its buffers on it",
+         path_, where.empty() ? "/" : where, at, what);
+  }
+
+  void node(uint64_t at, const std::string& where, std::vector<uint64_t>& pending,
+            std::vector<std::string>& paths) {
+    const std::string header = read(at, kNodeHeader, "a node header");
+    if (header.compare(0, 4, "NoDe") != 0 || header.compare(kNodeHeader - 4, 4, "TaiL") != 0)
+      bad(where, at, "has no NoDe/TaiL tags");
+    const uint64_t children = count(header, 68, where, at, "num_sub_nodes");
+    const uint64_t entries = count(header, 76, where, at, "entries_for_sub_nodes");
+    if (children > entries)
+      bad(where, at,
+          fmt::format("lists {} children but has room for {} (num_sub_nodes > "
+                      "entries_for_sub_nodes)",
+                      children, entries));
+    if (entries > 0) {
+      const uint64_t table = pointer(header, 84, "the sub-node table pointer", where, at);
+      const std::string head = read(table, kTagPointer, "a sub-node table");
+      if (head.compare(0, 4, "SNTb") != 0) bad(where, at, "points to no sub-node table (SNTb)");
+      const uint64_t end = pointer(head, 4, "the sub-node table's end", where, at);
+      // The library's count: the chunk's length over the entry size (integer division).
+      if (end < table + kTagPointer)
+        bad(where, at, "has a sub-node table that ends before it starts");
+      const uint64_t held = (end - table) / kSubNodeEntry;
+      if (held > entries || held < children)
+        bad(where, at,
+            fmt::format("has a sub-node table of {} entries where its header says {} (room) and "
+                        "{} (children)",
+                        held, entries, children));
+      const std::string body =
+          read(table + kTagPointer, end - table - kTagPointer + 4, "a sub-node table");
+      if (body.compare(body.size() - 4, 4, "snTE") != 0)
+        bad(where, at, "has a sub-node table without its end tag (snTE)");
+      for (uint64_t i = 0; i < children; ++i) {
+        const size_t e = static_cast<size_t>(i * kSubNodeEntry);
+        const std::string name = body.substr(e, 32);
+        const size_t last = name.find_last_not_of(' ');
+        const std::string child_path =
+            where + "/" + (last == std::string::npos ? std::string() : name.substr(0, last + 1));
+        pending.push_back(pointer(body, e + 32, "a child pointer", where, at));
+        paths.push_back(child_path);
+      }
+    }
+    uint64_t chunks = 0;
+    if (!hex(header, 226, 4, chunks)) bad(where, at, "number_of_data_chunks is not a hex count");
+    if (chunks > 1) {
+      const uint64_t table = pointer(header, 230, "the data chunk table pointer", where, at);
+      const std::string head = read(table, kTagPointer, "a data chunk table");
+      if (head.compare(0, 4, "DCtb") != 0) bad(where, at, "points to no data chunk table (DCtb)");
+      const uint64_t end = pointer(head, 4, "the data chunk table's end", where, at);
+      if (end < table + kTagPointer)
+        bad(where, at, "has a data chunk table that ends before it starts");
+      const uint64_t held = (end - table - kTagPointer) / kDataChunkEntry;
+      if (held > chunks)
+        bad(where, at,
+            fmt::format("has a data chunk table of {} entries where its header says {}", held,
+                        chunks));
+      if (read(end, 4, "a data chunk table's end tag") != "dcTE")
+        bad(where, at, "has a data chunk table without its end tag (dcTE)");
+    }
+  }
+
+  std::ifstream& in_;
+  const std::string& path_;
+  uint64_t size_;
+};
+
 }  // namespace
 
 void check_cgns_file(const std::string& path) {
@@ -90,8 +259,11 @@ void check_cgns_file(const std::string& path) {
   in.clear();
   in.seekg(0);
   in.read(adf, sizeof(adf));
-  if (std::string(adf, static_cast<size_t>(in.gcount())).find("ADF Database") != std::string::npos)
+  if (std::string(adf, static_cast<size_t>(in.gcount())).find("ADF Database") !=
+      std::string::npos) {
+    AdfCheck(in, path, size).run();
     return;
+  }
   fail(ExitCode::invalid_input,
        "{}: not a CGNS file (neither the HDF5 signature nor an ADF header is there)", path);
 }
@@ -106,8 +278,40 @@ struct Node {
 class TreeScan {
  public:
   explicit TreeScan(const std::string& path) : path_(path) {
+    std::error_code ec;
+    file_size_ = std::filesystem::file_size(path, ec);
     if (cgio_open_file(path.c_str(), CGIO_MODE_READ, CGIO_FILE_NONE, &cgio_) != CG_OK)
       fail(ExitCode::invalid_input, "{}: the CGNS library cannot open the file", path);
+  }
+
+  // The most bytes of data a node of this file may declare: HDF5 stores a dataset's declared
+  // size without its data when it was never written (and may deflate it, at most 1032:1),
+  // and hv allocates what the nodes declare before the library copies the data in.
+  uint64_t data_bound() const { return 1032 * file_size_ + (uint64_t(1) << 20); }
+
+  // Every node below `n` (links to other files excepted: their data is not in this file):
+  // declared elements times the data type's size within data_bound().
+  void check_sizes(const Node& n, int depth) {
+    if (depth > 64) bad(n.path, "lies more than 64 levels deep (a cycle of links?)");
+    for (const Node& child : children(n)) {
+      int link = 0;
+      if (cgio_is_link(cgio_, child.id, &link) != CG_OK) bad(child.path, "cannot read the node");
+      if (link > 0) continue;
+      const std::string type = data_type(child);
+      const int size = type == "C1" || type == "B1"                                   ? 1
+                       : type == "I4" || type == "U4" || type == "R4"                 ? 4
+                       : type == "I8" || type == "U8" || type == "R8" || type == "X4" ? 8
+                       : type == "X8"                                                 ? 16
+                                                                                      : 0;
+      if (size > 0) {
+        const int64_t count = element_count(child);
+        if (uint64_t(count) > data_bound() / uint64_t(size))
+          bad(child.path, fmt::format("declares {} values of type {} in a file of {} bytes (more "
+                                      "than its data can hold)",
+                                      count, type, file_size_));
+      }
+      check_sizes(child, depth + 1);
+    }
   }
   ~TreeScan() { cgio_close_file(cgio_); }
 
@@ -180,6 +384,12 @@ class TreeScan {
       vertices = std::min(vertices * v, kLargest);
       cells = std::min(cells * c, kLargest);
     }
+    // hv sizes the mesh by these counts: three coordinates of at least 4 bytes per vertex and
+    // at least 4 vertex ids of 4 bytes per cell must fit what the file can hold.
+    if (uint64_t(vertices) > data_bound() / 12 || uint64_t(cells) > data_bound() / 16)
+      bad(zone.path, fmt::format("the zone's size declares {} vertices and {} cells, more than "
+                                 "a file of {} bytes can hold",
+                                 vertices, cells, file_size_));
     return {vertices, cells};
   }
   int64_t integer(const Node& n) {
@@ -216,6 +426,7 @@ class TreeScan {
 
  private:
   std::string path_;
+  uint64_t file_size_ = 0;
   int cgio_ = -1;
 };
 
@@ -223,6 +434,7 @@ class TreeScan {
 
 void scan_cgns_tree(const std::string& path) {
   TreeScan scan(path);
+  scan.check_sizes(scan.root(), 0);
   for (const Node& base : scan.children(scan.root())) {
     if (base.label != "CGNSBase_t") continue;
     for (const Node& node : scan.children(base)) {

@@ -5,6 +5,10 @@
 #include <fstream>
 #include <sstream>
 
+#include <lz4.h>
+#include <lzma.h>
+#include <zlib.h>
+
 #include "core/error.h"
 
 namespace hv {
@@ -111,6 +115,8 @@ class MarkupParser {
         XmlTag tag;
         tag.line = line;
         if (!parse_tag(lt, tag, end)) return false;
+        tag.begin = lt;
+        tag.end = end;
         const bool appended_start = !tag.closing && tag.name == "AppendedData";
         push(tag);
         if (appended_start) {
@@ -323,7 +329,10 @@ VtkXmlFile scan_vtk_xml(const std::string& path, const std::string& expected_typ
     else if (*header != "UInt32")
       fail(ExitCode::invalid_input, "{}:{}: unknown header_type '{}'", path, root.line, *header);
   }
-  file.compressed = root.find("compressor") != nullptr;
+  if (const std::string* compressor = root.find("compressor")) {
+    file.compressed = true;
+    file.compressor = *compressor;
+  }
   if (const std::string* order = root.find("byte_order"))
     file.little_endian = *order != "BigEndian";
 
@@ -349,15 +358,81 @@ VtkXmlFile scan_vtk_xml(const std::string& path, const std::string& expected_typ
   return file;
 }
 
+namespace {
+
+// How far each compressor VTK writes can expand a block: deflate at most 1032:1, LZ4 about
+// 255:1; LZMA has no small limit and 16384:1 is taken for it. A block that claims more than
+// this of its compressed bytes (plus 64 bytes of slack for tiny blocks) has a corrupt header:
+// VTK allocates what the header claims before it decompresses anything.
+uint64_t expansion_bound(const std::string& compressor) {
+  if (compressor == "vtkZLibDataCompressor") return 1032;
+  if (compressor == "vtkLZ4DataCompressor") return 255;
+  if (compressor == "vtkLZMADataCompressor") return 16384;
+  return 0;
+}
+
+// One compressed block of `size` bytes decoded with the file's compressor; "" when the data
+// is corrupt (does not decode to exactly `size` bytes).
+std::string decompress_block(const std::string& compressor, const std::string& in, uint64_t size) {
+  std::string out(static_cast<size_t>(size), '\0');
+  if (compressor == "vtkZLibDataCompressor") {
+    uLongf got = static_cast<uLongf>(size);
+    if (uncompress(reinterpret_cast<Bytef*>(out.data()), &got,
+                   reinterpret_cast<const Bytef*>(in.data()),
+                   static_cast<uLong>(in.size())) != Z_OK ||
+        got != size)
+      return {};
+  } else if (compressor == "vtkLZ4DataCompressor") {
+    if (size > uint64_t(INT32_MAX) || in.size() > size_t(INT32_MAX) ||
+        LZ4_decompress_safe(in.data(), out.data(), static_cast<int>(in.size()),
+                            static_cast<int>(size)) != static_cast<int>(size))
+      return {};
+  } else {
+    uint64_t memlimit = uint64_t(1) << 30;
+    size_t in_pos = 0, out_pos = 0;
+    if (lzma_stream_buffer_decode(
+            &memlimit, 0, nullptr, reinterpret_cast<const uint8_t*>(in.data()), &in_pos, in.size(),
+            reinterpret_cast<uint8_t*>(out.data()), &out_pos, out.size()) != LZMA_OK ||
+        out_pos != size)
+      return {};
+  }
+  return out;
+}
+
+}  // namespace
+
 void check_vtk_xml_sizes(const VtkXmlFile& file) {
   const std::string& path = file.path;
   std::ifstream in(path, std::ios::binary);
   if (!in) fail(ExitCode::invalid_input, "{}: cannot open the file", path);
+  const uint64_t ratio = file.compressed ? expansion_bound(file.compressor) : 0;
+  if (file.compressed && ratio == 0)
+    fail(ExitCode::invalid_input,
+         "{}: unknown compressor '{}' (VTK writes vtkZLibDataCompressor, vtkLZ4DataCompressor "
+         "and vtkLZMADataCompressor)",
+         path, file.compressor);
   PieceCounts counts;
   std::string section;
-  for (const XmlTag& tag : file.tags) {
+  // VTK sizes a piece's connectivity by the last value of its cell offsets, before it reads
+  // the connectivity: that value must not exceed the entries the connectivity holds.
+  struct CellArrays {
+    bool have_connectivity = false, have_last_offset = false;
+    uint64_t connectivity = 0, last_offset = 0;
+    std::string offsets_where;
+  } cells;
+  for (size_t t = 0; t < file.tags.size(); ++t) {
+    const XmlTag& tag = file.tags[t];
     if (tag.closing) {
       if (tag.name == section) section.clear();
+      if (tag.name == "Piece") {
+        if (cells.have_connectivity && cells.have_last_offset &&
+            cells.last_offset > cells.connectivity)
+          fail(ExitCode::invalid_input,
+               "{}: its last offset is {}, but the connectivity holds {} entries (declared "
+               "counts and data disagree)",
+               cells.offsets_where, cells.last_offset, cells.connectivity);
+        cells = CellArrays{};
+      }
       continue;
     }
     if (tag.name == "Piece") {
@@ -371,22 +446,10 @@ void check_vtk_xml_sizes(const VtkXmlFile& file) {
     const std::string array_name = tag.find("Name") ? *tag.find("Name") : std::string("?");
     const std::string where = fmt::format("{}:{}: DataArray '{}'", path, tag.line, array_name);
     const std::string format = tag.find("format") ? *tag.find("format") : "ascii";
-    if (format != "appended") continue;  // inline data ends before its closing tag (checked)
-    if (!file.has_appended)
-      fail(ExitCode::invalid_input, "{} is appended but the file has no <AppendedData>", where);
-    uint64_t offset = 0;
-    if (!parse_u64(tag.require("offset", path), offset))
-      fail(ExitCode::invalid_input, "{}: offset '{}' is not a count", where, *tag.find("offset"));
-    const uint64_t data_size = file.appended_end - file.appended_begin;
-    if (offset >= data_size)
-      fail(ExitCode::invalid_input,
-           "{}: offset {} lies past the end of the appended data ({} bytes); the file is "
-           "truncated",
-           where, offset, data_size);
-    const bool base64 = file.appended_encoding != "raw";
 
     // Expected bytes: tuples implied by the section times components times the type's size.
-    const int type_size = vtk_xml_type_size(tag.find("type") ? *tag.find("type") : "");
+    const std::string type = tag.find("type") ? *tag.find("type") : "?";
+    const int type_size = vtk_xml_type_size(type);
     uint64_t components = 1;
     if (const std::string* nc = tag.find("NumberOfComponents"))
       if (!parse_u64(*nc, components) || components == 0 || components > 1024)
@@ -405,65 +468,181 @@ void check_vtk_xml_sizes(const VtkXmlFile& file) {
       known = true;
       tuples = counts.cells;
     }
-    const uint64_t expected = tuples * components * static_cast<uint64_t>(type_size);
+    // Saturated products: a count this large is refused below, and never wraps.
+    constexpr uint64_t kHuge = uint64_t(1) << 62;
+    const uint64_t values = tuples > kHuge / components ? kHuge : tuples * components;
+    const uint64_t expected =
+        values > kHuge / 8 ? kHuge : values * static_cast<uint64_t>(std::max(type_size, 0));
 
-    // Header words, raw or base64 (VTK encodes a block's header as one base64 unit, so its
-    // first bytes decode from the first characters either way). Sizes are in stored bytes:
-    // base64 stores 4 characters per 3 bytes.
+    // Inline data runs from the end of the DataArray tag to the next tag (its closing tag, or
+    // an InformationKey VTK writes after the data).
+    const uint64_t inline_begin = tag.end;
+    const uint64_t inline_end = tag.self_closing           ? tag.end
+                                : t + 1 < file.tags.size() ? file.tags[t + 1].begin
+                                                           : file.file_size;
+    if (format == "ascii") {
+      // VTK sizes the array from the declared counts before it parses the text; each value
+      // takes at least one character and a separator.
+      const uint64_t chars = inline_end > inline_begin ? inline_end - inline_begin : 0;
+      if (known && values > chars / 2 + 1)
+        fail(ExitCode::invalid_input,
+             "{}: declares {} values ({} tuples of {}), but its {} characters of text hold at "
+             "most {} (declared counts and data disagree)",
+             where, values, tuples, components, chars, chars / 2 + 1);
+      continue;
+    }
+    if (format != "appended" && format != "binary")
+      fail(ExitCode::invalid_input, "{}: unknown format '{}' (ascii, binary or appended)", where,
+           format);
+
+    // The array's stored bytes: appended ones from its offset to the end of the appended data
+    // (raw or base64); inline ones base64, whitespace removed.
+    bool base64 = true;
+    uint64_t available = 0, start = 0;
+    std::string inline_text;
+    if (format == "appended") {
+      if (!file.has_appended)
+        fail(ExitCode::invalid_input, "{} is appended but the file has no <AppendedData>", where);
+      uint64_t offset = 0;
+      if (!parse_u64(tag.require("offset", path), offset))
+        fail(ExitCode::invalid_input, "{}: offset '{}' is not a count", where, *tag.find("offset"));
+      const uint64_t data_size = file.appended_end - file.appended_begin;
+      if (offset >= data_size)
+        fail(ExitCode::invalid_input,
+             "{}: offset {} lies past the end of the appended data ({} bytes); the file is "
+             "truncated",
+             where, offset, data_size);
+      base64 = file.appended_encoding != "raw";
+      available = data_size - offset;
+      start = file.appended_begin + offset;
+    } else {
+      const std::string raw =
+          inline_end > inline_begin ? read_range(in, inline_begin, inline_end - inline_begin) : "";
+      for (char c : raw)
+        if (!std::isspace(static_cast<unsigned char>(c))) inline_text += c;
+      available = inline_text.size();
+    }
+    // What the stored bytes decode to: base64 holds 3 bytes in 4 characters. VTK encodes a
+    // compressed array's header as base64 of its own, and an uncompressed one in one stream
+    // with its data; either way the header decodes from the first characters, and the data
+    // need at least `capacity` (the one-stream reading) to be present.
+    const uint64_t capacity = base64 ? available / 4 * 3 : available;
     const uint64_t hb = static_cast<uint64_t>(file.header_bytes);
-    const uint64_t at = file.appended_begin + offset;
-    auto stored = [&](uint64_t bytes) { return base64 ? (bytes + 2) / 3 * 4 : bytes; };
-    auto header_bytes = [&](uint64_t count) {
-      const uint64_t size = stored(count * hb);
-      if (offset + size > data_size)
+    auto words = [&](uint64_t count) {
+      const uint64_t size = base64 ? (count * hb + 2) / 3 * 4 : count * hb;
+      if (size > available)
         fail(ExitCode::invalid_input,
-             "{}: its header ({} bytes at offset {}) runs past the end of the appended data ({} "
-             "bytes); the file is truncated or corrupt",
-             where, size, offset, data_size);
-      const std::string raw = read_range(in, at, size);
-      return base64 ? decode_base64(raw, where) : raw;
+             "{}: its header ({} words of {} bytes) runs past the end of its data ({} bytes "
+             "stored); the file is truncated or corrupt",
+             where, count, hb, available);
+      const std::string bytes = format == "appended"
+                                    ? read_range(in, start, size)
+                                    : inline_text.substr(0, static_cast<size_t>(size));
+      return base64 ? decode_base64(bytes, where) : bytes;
     };
-    auto need = [&](uint64_t bytes, const char* part) {
-      if (offset + bytes > data_size)
-        fail(ExitCode::invalid_input,
-             "{}: its {} ({} bytes at offset {}) runs past the end of the appended data ({} "
-             "bytes); the file is truncated or corrupt",
-             where, part, bytes, offset, data_size);
+    auto word = [&](const std::string& bytes, uint64_t index) {
+      return read_word(bytes, static_cast<size_t>(index * hb), file.header_bytes,
+                       file.little_endian);
+    };
+    // Bytes [from, from + count) of the stream that starts at stored byte `stream` (base64: 3
+    // bytes in each 4 characters from there); the caller has checked they are present.
+    auto stream_bytes = [&](uint64_t stream, uint64_t from, uint64_t count) {
+      const uint64_t first = base64 ? stream + from / 3 * 4 : stream + from;
+      const uint64_t size = base64 ? ((from % 3 + count + 2) / 3) * 4 : count;
+      if (first > available || size > available - first)
+        fail(ExitCode::invalid_input, "{}: its data run past the end of the file", where);
+      const std::string bytes =
+          format == "appended"
+              ? read_range(in, start + first, size)
+              : inline_text.substr(static_cast<size_t>(first), static_cast<size_t>(size));
+      if (!base64) return bytes;
+      return decode_base64(bytes, where)
+          .substr(static_cast<size_t>(from % 3), static_cast<size_t>(count));
+    };
+    const bool offsets = section == "Cells" && array_name == "offsets" && type_size >= 4;
+    auto last_value = [&](const std::string& bytes) {
+      if (bytes.size() < static_cast<size_t>(type_size))
+        fail(ExitCode::invalid_input, "{}: its data end inside a value", where);
+      return read_word(bytes, bytes.size() - static_cast<size_t>(type_size), type_size,
+                       file.little_endian);
     };
     uint64_t uncompressed = 0;
     if (!file.compressed) {
-      uncompressed = read_word(header_bytes(1), 0, file.header_bytes, file.little_endian);
-      need(base64 ? stored(hb) + uncompressed / 3 * 4 : hb + uncompressed, "data");
+      uncompressed = word(words(1), 0);
+      if (uncompressed > capacity - hb)
+        fail(ExitCode::invalid_input,
+             "{}: its header declares {} bytes of data, but only {} are present; the file is "
+             "truncated or the header corrupt",
+             where, uncompressed, capacity - hb);
+      // An uncompressed array is one stream, header and data.
+      if (offsets && uncompressed >= uint64_t(type_size)) {
+        cells.last_offset = last_value(
+            stream_bytes(0, hb + uncompressed - uint64_t(type_size), uint64_t(type_size)));
+        cells.have_last_offset = true;
+        cells.offsets_where = where;
+      }
     } else {
-      const std::string head = header_bytes(3);
-      const uint64_t blocks = read_word(head, 0, file.header_bytes, file.little_endian);
-      const uint64_t block_size = read_word(head, hb, file.header_bytes, file.little_endian);
-      const uint64_t last_size = read_word(head, 2 * hb, file.header_bytes, file.little_endian);
-      if (blocks > data_size / hb || block_size > (uint64_t(1) << 32) || last_size > block_size)
+      const std::string head = words(3);
+      const uint64_t blocks = word(head, 0), block_size = word(head, 1), last_size = word(head, 2);
+      if (blocks > capacity / hb - 3 || block_size > (uint64_t(1) << 32) ||
+          last_size > block_size || (blocks == 0 && last_size != 0))
         fail(ExitCode::invalid_input,
-             "{}: corrupt compression header ({} blocks of {} bytes, last {} bytes)", where, blocks,
-             block_size, last_size);
-      const std::string sizes = header_bytes(3 + blocks);
+             "{}: corrupt compression header ({} blocks of {} bytes, last {} bytes, in {} bytes "
+             "of data)",
+             where, blocks, block_size, last_size, capacity);
+      const std::string sizes = words(3 + blocks);
+      const uint64_t header_size = (3 + blocks) * hb;
       uint64_t compressed_total = 0;
-      for (uint64_t b = 0; b < blocks; ++b)
-        compressed_total += read_word(sizes, static_cast<size_t>((3 + b) * hb), file.header_bytes,
-                                      file.little_endian);
-      need(stored((3 + blocks) * hb) + (base64 ? compressed_total / 3 * 4 : compressed_total),
-           "compressed data");
-      uncompressed =
-          blocks == 0 ? 0 : (blocks - 1) * block_size + (last_size ? last_size : block_size);
-      // zlib and lz4 expand at most about 1000:1; a larger claim is a corrupt header.
-      if (!known && uncompressed > 1100 * compressed_total + block_size)
-        fail(ExitCode::invalid_input,
-             "{}: declares {} uncompressed bytes from {} compressed ones (corrupt header)", where,
-             uncompressed, compressed_total);
+      for (uint64_t b = 0; b < blocks; ++b) {
+        const uint64_t compressed = word(sizes, 3 + b);
+        const uint64_t size = b + 1 < blocks || last_size == 0 ? block_size : last_size;
+        if (compressed > capacity - header_size - compressed_total)
+          fail(ExitCode::invalid_input,
+               "{}: its {} compressed blocks need more bytes than the {} present (block {} "
+               "declares {} compressed bytes); the file is truncated or the header corrupt",
+               where, blocks, capacity - header_size, b, compressed);
+        if (size > ratio * compressed + 64)
+          fail(ExitCode::invalid_input,
+               "{}: block {} declares {} uncompressed bytes from {} compressed ones, more than "
+               "{} can expand to (a corrupt compression header)",
+               where, b, size, compressed, file.compressor);
+        compressed_total += compressed;
+        uncompressed += size;
+      }
+      // The last block, decompressed: a compressed array's header is stored (base64: encoded)
+      // apart from its blocks.
+      if (offsets && blocks > 0) {
+        const uint64_t last_compressed = word(sizes, 3 + blocks - 1);
+        const uint64_t size = last_size == 0 ? block_size : last_size;
+        if (size % uint64_t(type_size) != 0)
+          fail(ExitCode::invalid_input,
+               "{}: its last block of {} bytes does not hold whole values (corrupt header)", where,
+               size);
+        const uint64_t stream = base64 ? (header_size + 2) / 3 * 4 : header_size;
+        const std::string block = decompress_block(
+            file.compressor,
+            stream_bytes(stream, compressed_total - last_compressed, last_compressed), size);
+        if (block.empty() && size > 0)
+          fail(ExitCode::invalid_input,
+               "{}: its last compressed block does not decompress to the {} bytes its header "
+               "declares (corrupt data)",
+               where, size);
+        if (size > 0) {
+          cells.last_offset = last_value(block);
+          cells.have_last_offset = true;
+          cells.offsets_where = where;
+        }
+      }
+    }
+    if (section == "Cells" && array_name == "connectivity" && type_size > 0) {
+      cells.connectivity = uncompressed / uint64_t(type_size);
+      cells.have_connectivity = true;
     }
     if (known && type_size > 0 && uncompressed != expected)
       fail(ExitCode::invalid_input,
            "{}: holds {} bytes, but {} tuples of {} {} values need {} bytes (declared counts and "
            "data disagree)",
-           where, uncompressed, tuples, components, tag.find("type") ? *tag.find("type") : "?",
-           expected);
+           where, uncompressed, tuples, components, type, expected);
   }
 }
 

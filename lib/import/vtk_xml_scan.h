@@ -19,6 +19,7 @@ struct XmlTag {
   int depth = 0;  // nesting depth of the element (VTKFile is 0)
   bool closing = false;
   bool self_closing = false;
+  uint64_t begin = 0, end = 0;  // byte offsets in the file of the '<' and after the '>'
 
   const std::string* find(const std::string& key) const;
   // The attribute, or an Error(invalid_input) "<path>:<line>: <tag> has no '<key>' attribute".
@@ -32,6 +33,7 @@ struct VtkXmlFile {
   std::vector<XmlTag> tags;  // start, empty and end tags in document order
   int header_bytes = 4;      // header_type UInt32 (4) or UInt64 (8)
   bool compressed = false;   // a compressor attribute is present
+  std::string compressor;    // its value ("vtkZLibDataCompressor", ...)
   bool little_endian = true;
   bool has_appended = false;      // an <AppendedData> section exists
   std::string appended_encoding;  // "raw" or "base64"
@@ -46,10 +48,13 @@ struct VtkXmlFile {
 VtkXmlFile scan_vtk_xml(const std::string& path, const std::string& expected_type,
                         const std::string& what);
 
-// Checks every DataArray against the data it declares: tuple counts implied by the enclosing
-// Piece (NumberOfPoints, NumberOfCells, Extent) times components and type size must equal the
-// sizes in the appended block headers, and every block must lie inside the file. Throws
-// Error(invalid_input) naming the file, the array and the mismatch.
+// Checks every binary DataArray (appended raw or base64, inline base64) against the data it
+// declares, before VTK allocates from its header: tuple counts implied by the enclosing Piece
+// (NumberOfPoints, NumberOfCells, Extent) or NumberOfTuples, times components and type size,
+// must equal the size in the block header; an uncompressed array's bytes and a compressed
+// array's compressed blocks must be present in the file; each compressed block may claim at
+// most what its compressor can expand to (zlib 1032:1, LZ4 255:1, LZMA taken as 16384:1).
+// Throws Error(invalid_input) naming the file, the line, the array and the numbers.
 void check_vtk_xml_sizes(const VtkXmlFile& file);
 
 // Size in bytes of a VTK XML scalar type name ("Float32", "Int64", ...), 0 when unknown.

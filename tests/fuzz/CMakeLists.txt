@@ -38,7 +38,8 @@ if(NOT "${HV_CGNS_INCLUDE}" STREQUAL "/usr/include")
 endif()
 target_link_libraries(hv_fuzz_lib PUBLIC spdlog::spdlog fmt::fmt TBB::tbb CLI11::CLI11
   nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus zstd::libzstd_shared ${HV_XXHASH_LIB}
-  ${VTK_LIBRARIES} ${HV_CGNS_LIB} Threads::Threads hv_warnings)
+  ${VTK_LIBRARIES} ${HV_CGNS_LIB} ZLIB::ZLIB LibLZMA::LibLZMA ${HV_LZ4_LIB} Threads::Threads
+  hv_warnings)
 
 set(HV_FUZZ_HARNESSES manifest chunk vtk_xml vtk_series scene colormap cgns plotfile
     CACHE INTERNAL "the libFuzzer harnesses of tests/fuzz")
