@@ -118,7 +118,7 @@ bool parse_box(const std::string& text, size_t& pos, IndexBox& box) {
   std::array<int32_t, 3> type{};
   if (!expect('(') || !triple(box.lo) || !triple(box.hi) || !triple(type) || !expect(')'))
     return false;
-  return type == std::array<int32_t, 3>{0, 0, 0} && !box.empty();
+  return type == std::array<int32_t, 3>{0, 0, 0} && box.plausible();
 }
 
 bool nearly(double a, double b, double scale) {

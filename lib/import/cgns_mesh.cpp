@@ -153,6 +153,13 @@ void read_sections(const CgnsReaderState& state, CgnsZoneState& zone, bool skip_
         }
         continue;
       }
+      // Every element holds at least its type code: a range longer than the connectivity is
+      // refused before the offsets are sized by it.
+      if (count < 1 || count > size)
+        cgns_fail(file, node,
+                  fmt::format("ElementRange {}..{} holds {} elements but ElementConnectivity only "
+                              "{} entries (counts disagree)",
+                              section.start, section.end, count, size));
       std::vector<cgsize_t> offsets(static_cast<size_t>(count + 1));
       if (cg_poly_elements_read(fn, B, Z, section.index, elements.data(), offsets.data(),
                                 nullptr) != CG_OK)

@@ -421,12 +421,20 @@ VthbLayout vthb_layout(const std::string& path) {
       VthbPatch patch;
       patch.level = level;
       patch.line = tag.line;
+      for (double v : b)
+        if (v != std::round(v) || std::abs(v) > IndexBox::kMaxIndex)
+          fail(ExitCode::invalid_input,
+               "{}:{}: amr_box of level {} holds {}, not an integer within +-{}", path, tag.line,
+               level, v, IndexBox::kMaxIndex);
       for (int a = 0; a < 3; ++a) {
         patch.box.lo[a] = static_cast<int32_t>(b[2 * a]);
         patch.box.hi[a] = static_cast<int32_t>(b[2 * a + 1]);
       }
       if (patch.box.empty())
         fail(ExitCode::invalid_input, "{}:{}: amr_box of level {} is empty", path, tag.line, level);
+      if (!patch.box.plausible())
+        fail(ExitCode::invalid_input, "{}:{}: amr_box of level {} holds {} cells (at most {})",
+             path, tag.line, level, patch.box.cell_count(), IndexBox::kMaxCells);
       const std::string* name = tag.find("file");
       if (name == nullptr || name->empty())
         fail(ExitCode::invalid_input, "{}:{}: AMR patch (level {}) has no file", path, tag.line,
@@ -457,6 +465,10 @@ AmrHierarchy read_vthb(const std::string& path, const ArrayWanted& wanted) {
            "{}: levels {} and {} have spacings ({}, {}, {}) and ({}, {}, {}), not an integer "
            "refinement ratio of at least 2 on every axis",
            path, l, l + 1, coarse.x, coarse.y, coarse.z, fine.x, fine.y, fine.z);
+    if (rounded > 64)
+      fail(ExitCode::invalid_input,
+           "{}: levels {} and {} have a refinement ratio of {} (at most 64)", path, l, l + 1,
+           rounded);
     amr.refinement_ratios.push_back(static_cast<int32_t>(rounded));
   }
 

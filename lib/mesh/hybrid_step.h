@@ -78,6 +78,20 @@ struct IndexBox {
   std::array<int32_t, 3> cell_dims() const {
     return {hi[0] - lo[0] + 1, hi[1] - lo[1] + 1, hi[2] - lo[2] + 1};
   }
+  // The bounds importers hold a box read from a file to: corners within +-kMaxIndex on each
+  // axis and at most kMaxCells cells, so that refining by a ratio up to 64, growing by ghost
+  // cells and counting cells never overflow.
+  static constexpr int32_t kMaxIndex = int32_t(1) << 24;
+  static constexpr int64_t kMaxCells = int64_t(1) << 40;
+  bool plausible() const {
+    for (int a = 0; a < 3; ++a)
+      if (lo[a] < -kMaxIndex || lo[a] > kMaxIndex || hi[a] < -kMaxIndex || hi[a] > kMaxIndex)
+        return false;
+    if (empty()) return false;
+    double cells = 1;  // in double: the int64 product of unchecked extents could overflow
+    for (int a = 0; a < 3; ++a) cells *= double(hi[a]) - double(lo[a]) + 1;
+    return cells <= double(kMaxCells);
+  }
   IndexBox intersect(const IndexBox& o) const;
   IndexBox coarsened(int ratio) const;  // the level-below box that holds this one
   IndexBox refined(int ratio) const;

@@ -16,7 +16,8 @@ inline constexpr char kChunkMagic[8] = {'H', 'V', 'C', 'H', 'U', 'N', 'K', '\0'}
 inline constexpr uint32_t kChunkVersion = 1;
 inline constexpr uint64_t kSectionAlignment = 4096;
 inline constexpr uint32_t kNoVariable = 0xFFFFFFFFu;
-inline constexpr uint32_t kMaxSections = 4096;  // a reader refuses larger tables
+inline constexpr uint32_t kMaxSections = 4096;        // a reader refuses larger tables
+inline constexpr uint64_t kMaxZstdExpansion = 32768;  // raw_size <= this x stored size
 
 enum class ChunkKind : uint32_t { base = 0, step = 1 };
 

@@ -300,6 +300,11 @@ ChunkFile ChunkFile::open(const std::string& path, uint64_t expected_size) {
     if (e.codec == static_cast<uint32_t>(Codec::none) && e.raw_size != e.size) {
       bad("uncompressed section whose raw size differs from its size");
     }
+    // zstd expands at most 32768:1 (a 3-byte RLE block header and one byte per 128 KiB
+    // block): a larger raw size is damage, refused before read() allocates it.
+    if (e.codec == static_cast<uint32_t>(Codec::zstd) && e.raw_size > e.size * kMaxZstdExpansion)
+      bad(fmt::format("raw size {} from {} stored bytes is more than zstd can expand to",
+                      e.raw_size, e.size));
     for (uint32_t j = 0; j < i; ++j) {
       if (chunk.sections_[j].kind == e.kind && chunk.sections_[j].variable == e.variable) {
         bad("duplicate section");
@@ -336,7 +341,8 @@ std::string ChunkFile::describe(const SectionEntry& entry) const {
 }
 
 std::vector<uint8_t> ChunkFile::read(const SectionEntry& entry, SectionTiming* timing) const {
-  // Sizes were bounded by the file size at open; raw_size is bounded below before allocating.
+  // Sizes were bounded by the file size at open, raw_size by the stored size (zstd's largest
+  // expansion), and it must equal what the zstd frame declares before it is allocated.
   const auto read_start = std::chrono::steady_clock::now();
   std::vector<uint8_t> stored(entry.size);
   if (entry.size > 0)

@@ -89,6 +89,7 @@ class ByteReader {
   }
   const std::string& where() const { return where_; }
   bool at_end() const { return pos_ == size_; }
+  uint64_t left() const { return size_ - pos_; }
 
  private:
   void need(uint64_t bytes, const char* what) const {

@@ -35,9 +35,13 @@ std::vector<uint8_t> encode_block_geometry_full(const std::vector<StepBlock>& bl
   return std::move(w.bytes());
 }
 
+// A block count: `expected` when given, else (the caller sizes a vector by it) at most
+// kMaxBlocks and no more than the payload's remaining bytes can hold (every block's record in
+// those sections starts with an 8-byte count or value).
 uint32_t get_block_count(ByteReader& r, size_t expected) {
   const auto count = r.get<uint32_t>();
-  if (count > kMaxBlocks || (expected != SIZE_MAX && count != expected)) {
+  if (count > kMaxBlocks || (expected == SIZE_MAX && count > r.left() / 8) ||
+      (expected != SIZE_MAX && count != expected)) {
     fail(ExitCode::corrupt_store, "{}: {} blocks (expected {})", r.where(), count,
          expected == SIZE_MAX ? std::string("at most ") + std::to_string(kMaxBlocks)
                               : std::to_string(expected));

@@ -21,6 +21,9 @@ using nlohmann::json;
 namespace {
 
 constexpr const char* kPartFormat = "hv-store-part";
+// The most steps a part record may declare: the finalizer sizes tables by the count (a store
+// of this many steps would hold millions of chunk files; none is near it).
+constexpr uint64_t kMaxPartSteps = uint64_t(1) << 24;
 
 struct Part {
   std::string file;
@@ -42,10 +45,19 @@ std::optional<Part> read_part(const fs::path& path) {
       !j["shards"].is_number_unsigned() || !j["steps"].is_number_unsigned())
     fail(ExitCode::corrupt_store,
          "{}: not a shard's part record (remove it and rerun that shard with --resume)", where);
+  // Counts that size the finalizer's tables: steps at most kMaxPartSteps, 1 <= shards <= steps
+  // (one shard per step at most), shard < shards.
+  const uint64_t steps = j["steps"].get<uint64_t>(), shards = j["shards"].get<uint64_t>(),
+                 shard = j["shard"].get<uint64_t>();
+  if (steps < 1 || steps > kMaxPartSteps || shards < 1 || shards > steps || shard >= shards)
+    fail(ExitCode::corrupt_store,
+         "{}: shard {} of {} in a store of {} steps is not a shard's part record (at most {} "
+         "steps; remove it and rerun that shard with --resume)",
+         where, shard, shards, steps, kMaxPartSteps);
   Part part;
   part.file = path.filename().string();
-  part.shard = Shard{j["shard"].get<int64_t>(), j["shards"].get<int64_t>(), part.file};
-  part.step_count = j["steps"].get<uint64_t>();
+  part.shard = Shard{int64_t(shard), int64_t(shards), part.file};
+  part.step_count = steps;
   part.manifest = manifest_from_json(j["manifest"], where, /*part=*/true);
   return part;
 }
