@@ -285,6 +285,25 @@ TEST_CASE("malformed CGNS files exit 3 naming the file and the node", "[cgns][cg
     f.close();
     cases.push_back(
         {"adf_table", adf, {"ADF node /", "sub-node table of 40 entries", "header says 8"}, ""});
+
+    // A coordinate node that declares 4 billion values in a file of a few KB: hv would size
+    // the mesh by it (the audit of allocations sized by input). In an ADF file of version A
+    // the dimensions are 8 hex digits each, 130 bytes into the node header.
+    HV_CG(cg_set_file_type(CG_FILE_ADF));
+    const std::string dims = write_box(dir + "/adf_dims.cgns");
+    HV_CG(cg_set_file_type(CG_FILE_HDF5));
+    std::ifstream in(dims, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    in.close();
+    const size_t node = bytes.find("NoDeCoordinateX");
+    REQUIRE(node != std::string::npos);
+    bytes.replace(node + 130, 8, "F0000000");
+    std::ofstream(dims, std::ios::binary | std::ios::trunc) << bytes;
+    cases.push_back({"adf_dims",
+                     dims,
+                     {"/Base/Box/GridCoordinates/CoordinateX", "declares 4026531840 values",
+                      "more than its data can hold"},
+                     ""});
   }
   for (const Case& c : cases) expect_invalid(c, dir);
 }
@@ -332,6 +351,19 @@ TEST_CASE("malformed plotfiles and unpaired series exit 3 naming the file",
     cases.push_back({"box_count",
                      mesh,
                      {p + "/Level_2/Cell_H"},
+                     "--offbody " + p + " " + fixture.plotfiles[1]});
+  }
+  {
+    // A box corner within int32 but past +-2^24: its cell count could overflow (the audit of
+    // allocations sized by input).
+    const std::string p = copy("huge_box");
+    rewrite(p + "/Level_2/Cell_H", [](std::string t) {
+      const size_t at = t.find("((", t.find("(1 0"));
+      return t.insert(at + 2, "-3000000");
+    });
+    cases.push_back({"huge_box",
+                     mesh,
+                     {p + "/Level_2/Cell_H", "is not a cell-centred 3-D box"},
                      "--offbody " + p + " " + fixture.plotfiles[1]});
   }
   {

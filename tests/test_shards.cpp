@@ -123,6 +123,23 @@ TEST_CASE(
     CHECK(finalize.code == 4);
     CHECK_THAT(finalize.output, Catch::Contains("shard 0/4"));
 
+    // A part record whose counts would size the finalizer's tables past any store is refused
+    // before they are sized (the audit of allocations sized by input).
+    {
+      const fs::path part = store / "shard_0001_of_0004.part";
+      REQUIRE(fs::exists(part));
+      std::ifstream in(part);
+      const nlohmann::json saved = nlohmann::json::parse(in);
+      in.close();
+      nlohmann::json huge = saved;
+      huge["steps"] = uint64_t(1) << 40;
+      std::ofstream(part) << huge.dump();
+      const ToolRun refused = run_tool("hv-preprocess", "--finalize -q -o " + store.string());
+      CHECK(refused.code == 4);
+      CHECK_THAT(refused.output, Catch::Contains("not a shard's part record"));
+      std::ofstream(part) << saved.dump();
+    }
+
     // A whole-store writer is refused while a shard is at work (its lock is held).
     {
       const WriterLock shard_lock = lock_store(store.string(), "shard-2-of-4", "tests");

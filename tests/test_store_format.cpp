@@ -1,5 +1,6 @@
 // The chunk format on disk: header and section-table offsets frozen (docs/store-format.md),
 // 4 KiB alignment, zstd round trip, and a payload reader that refuses to run past its bytes.
+#include <cstddef>
 #include <cstring>
 #include <fstream>
 #include <iterator>
@@ -9,6 +10,7 @@
 #include "core/error.h"
 #include "store/chunk_format.h"
 #include "store/chunk_io.h"
+#include "store/store_sections.h"
 #include "store_fixture.h"
 
 using namespace hv;
@@ -119,6 +121,60 @@ TEST_CASE("sections round-trip with and without zstd", "[store][format]") {
   } catch (const Error& e) {
     CHECK(e.code() == ExitCode::corrupt_store);
     CHECK(std::string(e.what()).find("b.chunk: missing section gradients[2]") != std::string::npos);
+  }
+}
+
+TEST_CASE("a zstd section claiming more than zstd can expand to is refused at open",
+          "[store][format]") {
+  // The table's raw size sizes read()'s buffer: past 32768 x the stored bytes (zstd's largest
+  // expansion) it is damage, refused before anything is allocated, even with the checksums
+  // of the table and header made to match (the audit of allocations sized by input).
+  hv::test::TempDir dir("chunk_raw_size");
+  ChunkBuilder builder(ChunkKind::base, -1, 1);
+  builder.add(SectionKind::base_positions, kNoVariable, std::vector<uint8_t>(100000, 7),
+              Codec::zstd);
+  const std::string path = dir.str("b.chunk");
+  builder.write(path);
+  std::vector<uint8_t> bytes = file_bytes(path);
+  ChunkHeader header = at<ChunkHeader>(bytes, 0);
+  SectionEntry entry = at<SectionEntry>(bytes, header.table_offset);
+  entry.raw_size = entry.size * kMaxZstdExpansion + 1;
+  std::memcpy(bytes.data() + header.table_offset, &entry, sizeof entry);
+  header.table_checksum = xxhash64(&entry, sizeof entry);
+  header.header_checksum = xxhash64(&header, offsetof(ChunkHeader, header_checksum));
+  std::memcpy(bytes.data(), &header, sizeof header);
+  std::ofstream(path, std::ios::binary | std::ios::trunc)
+      .write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+  try {
+    (void)ChunkFile::open(path);
+    FAIL("the raw size was accepted");
+  } catch (const Error& e) {
+    INFO(e.what());
+    CHECK(e.code() == ExitCode::corrupt_store);
+    CHECK(std::string(e.what()).find("more than zstd can expand to") != std::string::npos);
+  }
+}
+
+TEST_CASE("a block count larger than its payload can hold is refused before it sizes a list",
+          "[store][format]") {
+  // A summary of 2^20 blocks in a few bytes: each block's record takes more than 8 bytes, so
+  // the count is refused as such, not after a million empty blocks were made.
+  hv::test::TempDir dir("chunk_block_count");
+  ByteWriter w;
+  w.put<int64_t>(0);  // step
+  w.put<int64_t>(0);  // source index
+  w.put<double>(0);   // time
+  w.put<uint32_t>(1u << 20);
+  ChunkBuilder builder(ChunkKind::step, 0, 1);
+  builder.add(SectionKind::summary, kNoVariable, w.bytes(), Codec::none);
+  builder.write(dir.str("s.chunk"));
+  try {
+    (void)decode_summary(ChunkFile::open(dir.str("s.chunk")), 0, nullptr);
+    FAIL("the block count was accepted");
+  } catch (const Error& e) {
+    INFO(e.what());
+    CHECK(e.code() == ExitCode::corrupt_store);
+    CHECK(std::string(e.what()).find("1048576 blocks (expected at most") != std::string::npos);
   }
 }
 

@@ -2,6 +2,7 @@
 // back with identical counts and values, orientation fixed (both wedge orientations), and every
 // kind of bad input is refused with exit code 3 and a message naming the file and the defect.
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -569,6 +570,32 @@ TEST_CASE("bad data files are refused with exit 3 naming the file", "[vtk_import
                        "block 0 declares 2147483648 uncompressed bytes", "vtkZLibDataCompressor"});
     }
   }
+  SECTION("a last cell offset past the connectivity") {
+    // VTK sizes the connectivity by the last offset before reading it: every header right,
+    // the last offset 2^32 larger (a fuzzed file made VTK allocate 32 GB).
+    vtkNew<vtkXMLUnstructuredGridWriter> writer;
+    writer->SetFileName((dir + "plain.vtu").c_str());
+    writer->SetInputData(grid);
+    writer->SetDataModeToAppended();
+    writer->EncodeAppendedDataOff();
+    writer->SetCompressorTypeToNone();
+    REQUIRE(writer->Write() == 1);
+    std::string text = read_text(dir + "plain.vtu");
+    const int header = text.find("header_type=\"UInt64\"") != std::string::npos ? 8 : 4;
+    const size_t tag = text.find("Name=\"offsets\"");
+    REQUIRE(tag != std::string::npos);
+    REQUIRE(text.find("type=\"Int64\"", text.rfind('<', tag)) < tag);
+    const size_t offset = std::stoul(text.substr(text.find("offset=\"", tag) + 8));
+    const size_t at = text.find('_', text.find("<AppendedData")) + 1 + offset;
+    uint64_t bytes = 0;
+    std::memcpy(&bytes, text.data() + at, size_t(header));
+    const size_t last = at + size_t(header) + bytes - 8;
+    text[last + 4] = char(text[last + 4] + 1);  // + 2^32
+    write_text(dir + "last_offset.vtu", text);
+    require_invalid(
+        [&] { read_step(series_of("last_offset.vtu"), 0, {}); },
+        {"last_offset.vtu", "DataArray 'offsets'", "its last offset is", "the connectivity holds"});
+  }
   SECTION("inline compressed blocks larger than the data present") {
     std::string text = good_binary;
     const size_t tag = text.find("Name=\"connectivity\"");
@@ -667,6 +694,17 @@ TEST_CASE("bad AMR files are refused naming the file", "[vtk_import]") {
     text.replace(at, 21, "amr_box=\"2 7 2 5 2 5\"");
     write_text(dir + "amr.vthb", text);
     require_invalid([&] { read_step(series, 0, {}); }, {"amr_1.vti", "amr_box", "6x4x4 cells"});
+  }
+  SECTION("a box beyond the bounds of an index (a double cast to int32 unchecked before)") {
+    for (const std::string box : {"2 5e20 2 5 2 5", "2 5.5 2 5 2 5", "0 16777215 0 16777215 0 9"}) {
+      std::string text = read_text(dir + "amr.vthb");
+      const size_t at = text.find("amr_box=\"2 5 2 5 2 5\"");
+      REQUIRE(at != std::string::npos);
+      text.replace(at, 21, "amr_box=\"" + box + "\"");
+      write_text(dir + "amr.vthb", text);
+      require_invalid([&] { read_step(series, 0, {}); }, {"amr.vthb", "amr_box of level 1"});
+      write_vthb(dir + "amr.vthb");
+    }
   }
   SECTION("a level that is not an integer (fuzzing found std::stoi's exception escaping)") {
     for (const std::string level : {"x", "99999999999999999999", "1.5"}) {

@@ -40,12 +40,12 @@ std::vector<uint8_t> encode_block_geometry_full(const std::vector<StepBlock>& bl
 // those sections starts with an 8-byte count or value).
 uint32_t get_block_count(ByteReader& r, size_t expected) {
   const auto count = r.get<uint32_t>();
-  if (count > kMaxBlocks || (expected == SIZE_MAX && count > r.left() / 8) ||
-      (expected != SIZE_MAX && count != expected)) {
-    fail(ExitCode::corrupt_store, "{}: {} blocks (expected {})", r.where(), count,
-         expected == SIZE_MAX ? std::string("at most ") + std::to_string(kMaxBlocks)
-                              : std::to_string(expected));
-  }
+  if (expected != SIZE_MAX && count != expected)
+    fail(ExitCode::corrupt_store, "{}: {} blocks (expected {})", r.where(), count, expected);
+  if (expected == SIZE_MAX && (count > kMaxBlocks || count > r.left() / 8))
+    fail(ExitCode::corrupt_store,
+         "{}: {} blocks (expected at most {}, and at most {} in the {} bytes left)", r.where(),
+         count, kMaxBlocks, r.left() / 8, r.left());
   return count;
 }
 
