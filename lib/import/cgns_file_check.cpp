@@ -160,6 +160,20 @@ class AdfCheck {
          path_, where.empty() ? "/" : where, at, what);
   }
 
+  // The table a node header points to at `field`: it must open with `tag` and a pointer to
+  // its end tag that does not precede it. Returns where it starts and where its end tag is.
+  std::pair<uint64_t, uint64_t> table_at(const std::string& header, size_t field, const char* tag,
+                                         const char* what, const std::string& where, uint64_t at) {
+    const uint64_t table = pointer(header, field, what, where, at);
+    const std::string head = read(table, kTagPointer, what);
+    if (head.compare(0, 4, tag) != 0)
+      bad(where, at, fmt::format("points to no {} ({})", what, tag));
+    const uint64_t end = pointer(head, 4, what, where, at);
+    if (end < table + kTagPointer)
+      bad(where, at, fmt::format("has a {} that ends before it starts", what));
+    return {table, end};
+  }
+
   void node(uint64_t at, const std::string& where, std::vector<uint64_t>& pending,
             std::vector<std::string>& paths) {
     const std::string header = read(at, kNodeHeader, "a node header");
@@ -173,13 +187,8 @@ class AdfCheck {
                       "entries_for_sub_nodes)",
                       children, entries));
     if (entries > 0) {
-      const uint64_t table = pointer(header, 84, "the sub-node table pointer", where, at);
-      const std::string head = read(table, kTagPointer, "a sub-node table");
-      if (head.compare(0, 4, "SNTb") != 0) bad(where, at, "points to no sub-node table (SNTb)");
-      const uint64_t end = pointer(head, 4, "the sub-node table's end", where, at);
+      const auto [table, end] = table_at(header, 84, "SNTb", "sub-node table", where, at);
       // The library's count: the chunk's length over the entry size (integer division).
-      if (end < table + kTagPointer)
-        bad(where, at, "has a sub-node table that ends before it starts");
       const uint64_t held = (end - table) / kSubNodeEntry;
       if (held > entries || held < children)
         bad(where, at,
@@ -203,12 +212,7 @@ class AdfCheck {
     uint64_t chunks = 0;
     if (!hex(header, 226, 4, chunks)) bad(where, at, "number_of_data_chunks is not a hex count");
     if (chunks > 1) {
-      const uint64_t table = pointer(header, 230, "the data chunk table pointer", where, at);
-      const std::string head = read(table, kTagPointer, "a data chunk table");
-      if (head.compare(0, 4, "DCtb") != 0) bad(where, at, "points to no data chunk table (DCtb)");
-      const uint64_t end = pointer(head, 4, "the data chunk table's end", where, at);
-      if (end < table + kTagPointer)
-        bad(where, at, "has a data chunk table that ends before it starts");
+      const auto [table, end] = table_at(header, 230, "DCtb", "data chunk table", where, at);
       const uint64_t held = (end - table - kTagPointer) / kDataChunkEntry;
       if (held > chunks)
         bad(where, at,
