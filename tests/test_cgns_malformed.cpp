@@ -4,13 +4,13 @@
 #include <cgns_io.h>
 #include <cgnslib.h>
 
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <string>
 #include <vector>
 
+#include <fmt/format.h>
 #include <catch2/catch.hpp>
 
 #include "cgns_fixture.h"
@@ -277,16 +277,14 @@ TEST_CASE("malformed CGNS files exit 3 naming the file and the node", "[cgns][cg
     REQUIRE(hex(kRoot + 76, 8) == 8);  // entries_for_sub_nodes
     const uint64_t table = hex(kRoot + 84, 8) * 4096 + hex(kRoot + 92, 4);
     const uint64_t end = table + 16 + 44 * 40;
-    char pointer[13] = {};
-    std::snprintf(pointer, sizeof pointer, "%08llX%04llX", (unsigned long long)(end / 4096),
-                  (unsigned long long)(end % 4096));
+    const std::string pointer = fmt::format("{:08X}{:04X}", end / 4096, end % 4096);
     f.seekp(std::streamoff(table + 4));
-    f.write(pointer, 12);
+    f.write(pointer.data(), 12);
     f.close();
     cases.push_back(
         {"adf_table", adf, {"ADF node /", "sub-node table of 40 entries", "header says 8"}, ""});
 
-    // A coordinate node that declares 4 billion values in a file of a few KB: hv would size
+    // A coordinate node that declares 2 billion values in a file of a few KB: hv would size
     // the mesh by it (the audit of allocations sized by input). In an ADF file of version A
     // the dimensions are 8 hex digits each, 130 bytes into the node header.
     HV_CG(cg_set_file_type(CG_FILE_ADF));
@@ -297,11 +295,11 @@ TEST_CASE("malformed CGNS files exit 3 naming the file and the node", "[cgns][cg
     in.close();
     const size_t node = bytes.find("NoDeCoordinateX");
     REQUIRE(node != std::string::npos);
-    bytes.replace(node + 130, 8, "F0000000");
+    bytes.replace(node + 130, 8, "7FFFFFF0");
     std::ofstream(dims, std::ios::binary | std::ios::trunc) << bytes;
     cases.push_back({"adf_dims",
                      dims,
-                     {"/Base/Box/GridCoordinates/CoordinateX", "declares 4026531840 values",
+                     {"/Base/Box/GridCoordinates/CoordinateX", "declares 2147483632 values",
                       "more than its data can hold"},
                      ""});
   }
