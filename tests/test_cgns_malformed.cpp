@@ -297,6 +297,24 @@ TEST_CASE("malformed CGNS files exit 3 naming the file and the node", "[cgns][cg
     REQUIRE(node != std::string::npos);
     bytes.replace(node + 130, 8, "7FFFFFF0");
     std::ofstream(dims, std::ios::binary | std::ios::trunc) << bytes;
+    // A data chunk longer than its node declares: the library copies all of it into a
+    // buffer of the declared size (a fuzzing finding: a write past a freed buffer).
+    {
+      std::string longer = bytes;
+      longer.replace(node + 130, 8, "0000000C");  // the dimension as written
+      const uint64_t chunk = std::stoull(longer.substr(node + 230, 8), nullptr, 16) * 4096 +
+                             std::stoull(longer.substr(node + 238, 4), nullptr, 16);
+      const uint64_t end = std::stoull(longer.substr(chunk + 4, 8), nullptr, 16) * 4096 +
+                           std::stoull(longer.substr(chunk + 12, 4), nullptr, 16) + 8;
+      longer.replace(chunk + 4, 12, fmt::format("{:08X}{:04X}", end / 4096, end % 4096));
+      const std::string path = dir + "/adf_chunk.cgns";
+      std::ofstream(path, std::ios::binary | std::ios::trunc) << longer;
+      cases.push_back(
+          {"adf_chunk",
+           path,
+           {"/Base/Box/GridCoordinates/CoordinateX", "has a data chunk of 104 bytes", "declare 96"},
+           ""});
+    }
     cases.push_back({"adf_dims",
                      dims,
                      {"/Base/Box/GridCoordinates/CoordinateX", "declares 2147483632 values",

@@ -570,6 +570,18 @@ TEST_CASE("bad data files are refused with exit 3 naming the file", "[vtk_import
                        "block 0 declares 2147483648 uncompressed bytes", "vtkZLibDataCompressor"});
     }
   }
+  SECTION("an array of a type VTK cannot create") {
+    // VTK's reader went on past such an array and allocated a 7.5 GB block list (fuzzing).
+    std::string text = good_raw;
+    const size_t tag = text.find("Name=\"offsets\"");
+    const size_t type = text.find("type=\"Int64\"", text.rfind('<', tag));
+    REQUIRE(type < tag);
+    text.replace(type, 12, "type=\"Inheadt64\"");
+    write_text(dir + "type.vtu", text);
+    require_invalid(
+        [&] { read_step(series_of("type.vtu"), 0, {}); },
+        {"type.vtu", "DataArray 'offsets'", "type 'Inheadt64' is not a VTK XML data type"});
+  }
   SECTION("a last cell offset past the connectivity") {
     // VTK sizes the connectivity by the last offset before reading it: every header right,
     // the last offset 2^32 larger (a fuzzed file made VTK allocate 32 GB).

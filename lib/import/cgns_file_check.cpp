@@ -211,6 +211,34 @@ class AdfCheck {
     }
     uint64_t chunks = 0;
     if (!hex(header, 226, 4, chunks)) bad(where, at, "number_of_data_chunks is not a hex count");
+    if (chunks == 1) {
+      // One data chunk: the library copies all of it into a buffer of the node's declared
+      // size (dimensions x the data type's size), so the chunk must not be longer.
+      const std::string type = header.substr(96, 2);
+      const uint64_t size = type == "C1" || type == "B1"                                   ? 1
+                            : type == "I4" || type == "U4" || type == "R4"                 ? 4
+                            : type == "I8" || type == "U8" || type == "R8" || type == "X4" ? 8
+                            : type == "X8"                                                 ? 16
+                                                                                           : 0;
+      uint64_t rank = 0;
+      if (size > 0 && header.compare(98, 30, std::string(30, ' ')) == 0 &&
+          hex(header, 128, 2, rank) && rank >= 1 && rank <= 12) {
+        uint64_t declared = size;
+        for (uint64_t d = 0; d < rank; ++d) {
+          uint64_t extent = 0;
+          if (!hex(header, static_cast<size_t>(130 + 8 * d), 8, extent))
+            bad(where, at, "has a dimension that is not a hex count");
+          declared = extent != 0 && declared > size_ / extent ? size_ + 1 : declared * extent;
+        }
+        const auto [chunk, end] = table_at(header, 230, "DaTa", "data chunk", where, at);
+        const uint64_t held = end - chunk - kTagPointer;
+        if (held > declared)
+          bad(where, at,
+              fmt::format("has a data chunk of {} bytes where its {} dimensions of type {} "
+                          "declare {}",
+                          held, rank, type, declared));
+      }
+    }
     if (chunks > 1) {
       const auto [table, end] = table_at(header, 230, "DCtb", "data chunk table", where, at);
       const uint64_t held = (end - table - kTagPointer) / kDataChunkEntry;

@@ -450,6 +450,10 @@ void check_vtk_xml_sizes(const VtkXmlFile& file) {
     // Expected bytes: tuples implied by the section times components times the type's size.
     const std::string type = tag.find("type") ? *tag.find("type") : "?";
     const int type_size = vtk_xml_type_size(type);
+    // VTK's reader goes on past an array of a type it cannot create (a fuzzed file then made
+    // it allocate 7.5 GB for a block list): only the numeric types, strings and bits pass.
+    if (type_size == 0 && type != "String" && type != "Bit")
+      fail(ExitCode::invalid_input, "{}: type '{}' is not a VTK XML data type", where, type);
     uint64_t components = 1;
     if (const std::string* nc = tag.find("NumberOfComponents"))
       if (!parse_u64(*nc, components) || components == 0 || components > 1024)
