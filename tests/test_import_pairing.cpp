@@ -94,6 +94,17 @@ TEST_CASE("CGNS with plotfiles, and every pairing with VTK XML parts, render as 
                         scene, 4);
   preprocess_and_render(dir, "vtu_plt", dir + "/near.pvd --offbody '" + dir + "/plt*'" + fields,
                         scene, 4);
+  // The AMR part alone, lit (the scene's default): its gradients come from the samples, so a
+  // store without near-body vertices (and so without vertex gradients) renders shaded.
+  preprocess_and_render(dir, "amr_alone", dir + "/amr.pvd --fields pressure", scene, 1);
+  {
+    const LoadedImage amr_frame = read_image(dir + "/amr_alone/f.00.exr");
+    float amr_alpha = 0;
+    for (int y = 0; y < amr_frame.height; ++y)
+      for (int x = 0; x < amr_frame.width; ++x)
+        amr_alpha = std::max(amr_alpha, amr_frame.at(x, y, 3));
+    CHECK(amr_alpha > 0.05f);
+  }
 
   for (const std::string name : {"cgns_plt", "cgns_vthb", "vtu_plt"})
     for (int f = 0; f < 4; ++f) {

@@ -212,7 +212,9 @@ StepProduct StoreReader::read_parts(size_t step, int variable, bool gradients, b
   for (size_t v = 0; v < m.variables.size(); ++v) {
     if (variable >= 0 && static_cast<size_t>(variable) != v) continue;
     const bool want_gradients = gradients && summary.variables[v].has_gradients;
-    if (gradients && !summary.variables[v].has_gradients && variable >= 0) {
+    // A step without near-body vertices (an AMR-only store) has no vertex gradients to store:
+    // lighting needs none there (the AMR's come from its samples).
+    if (gradients && !summary.variables[v].has_gradients && variable >= 0 && vertex_count > 0) {
       fail(ExitCode::usage, "{}: no gradients stored for {}", path, m.variables[v].name);
     }
     product.variables[v] =
