@@ -169,12 +169,7 @@ def render_vtk(vtu, size, camera, lo, hi, unit_distance, repeat, out_png):
     renderer = vtk.vtkRenderer()
     renderer.SetBackground(0, 0, 0)
     renderer.AddVolume(volume)
-    cam = renderer.GetActiveCamera()
-    cam.SetPosition(*camera["position"])
-    cam.SetFocalPoint(*camera["focal_point"])
-    cam.SetViewUp(*camera["up"])
-    cam.SetViewAngle(camera["view_angle"])
-    renderer.ResetCameraClippingRange()
+    set_camera(renderer, camera)
     window = vtk.vtkRenderWindow()
     window.SetOffScreenRendering(1)
     window.SetSize(size, size)
@@ -188,6 +183,11 @@ def render_vtk(vtu, size, camera, lo, hi, unit_distance, repeat, out_png):
         window.Render()
         times.append((time.perf_counter() - start) * 1e3)
 
+    return grab_window(window, out_png), times, tets.GetOutput().GetNumberOfCells()
+
+
+def grab_window(window, out_png):
+    """The window's frame buffer into out_png and as RGB in [0, 1], rows top to bottom."""
     grab = vtk.vtkWindowToImageFilter()
     grab.SetInput(window)
     grab.SetInputBufferTypeToRGB()
@@ -201,7 +201,16 @@ def render_vtk(vtu, size, camera, lo, hi, unit_distance, repeat, out_png):
     w, h, _ = image.GetDimensions()
     pixels = numpy_support.vtk_to_numpy(image.GetPointData().GetScalars()).reshape(h, w, -1)
     # VTK's image rows run bottom to top.
-    return np.flipud(pixels[:, :, :3]).astype(np.float64) / 255.0, times, tets.GetOutput().GetNumberOfCells()
+    return np.flipud(pixels[:, :, :3]).astype(np.float64) / 255.0
+
+
+def set_camera(renderer, camera):
+    cam = renderer.GetActiveCamera()
+    cam.SetPosition(*camera["position"])
+    cam.SetFocalPoint(*camera["focal_point"])
+    cam.SetViewUp(*camera["up"])
+    cam.SetViewAngle(camera["view_angle"])
+    renderer.ResetCameraClippingRange()
 
 
 def read_png_rgb(path):
@@ -537,12 +546,7 @@ class VtkHybrid:
             volume.SetMapper(mapper)
             volume.SetProperty(prop)
             renderer.AddVolume(volume)
-        cam = renderer.GetActiveCamera()
-        cam.SetPosition(*camera["position"])
-        cam.SetFocalPoint(*camera["focal_point"])
-        cam.SetViewUp(*camera["up"])
-        cam.SetViewAngle(camera["view_angle"])
-        renderer.ResetCameraClippingRange()
+        set_camera(renderer, camera)
         window = vtk.vtkRenderWindow()
         window.SetOffScreenRendering(1)
         window.SetSize(size, size)
@@ -557,19 +561,7 @@ class VtkHybrid:
             start = time.perf_counter()
             window.Render()
             times.append((time.perf_counter() - start) * 1e3)
-        grab = vtk.vtkWindowToImageFilter()
-        grab.SetInput(window)
-        grab.SetInputBufferTypeToRGB()
-        grab.ReadFrontBufferOff()
-        grab.Update()
-        writer = vtk.vtkPNGWriter()
-        writer.SetFileName(out_png)
-        writer.SetInputConnection(grab.GetOutputPort())
-        writer.Write()
-        image = grab.GetOutput()
-        w, h, _ = image.GetDimensions()
-        pixels = numpy_support.vtk_to_numpy(image.GetPointData().GetScalars()).reshape(h, w, -1)
-        rgb = np.flipud(pixels[:, :, :3]).astype(np.float64) / 255.0
+        rgb = grab_window(window, out_png)
         window.Finalize()
         return rgb, times, first
 
@@ -678,13 +670,16 @@ def hybrid_main(args):
         scenes[lit] = os.path.join(out, f"scene_{'lit' if lit else 'unlit'}.toml")
         write_hybrid_scene(scenes[lit], HYBRID_CAMERA, lo, hi, lit, frames)
 
-    vtk_side = VtkHybrid(series, lo, threads, args.resample)
     report = {"summary": summary, "cpus": os.cpu_count(), "threads": threads,
-              "load_average_start": os.getloadavg(), "vtk_resample_s": vtk_side.resample_s,
-              "vtk_mask_s": vtk_side.mask_s, "vtk_tets": vtk_side.tets.GetNumberOfCells(),
-              "resample_dims": args.resample, "rows": []}
-    print(f"VTK: {report['vtk_tets']} tetrahedra, AMR resampled to {args.resample}^3 in "
-          f"{vtk_side.resample_s:.1f} s, near-body mask in {vtk_side.mask_s:.1f} s", flush=True)
+              "load_average_start": os.getloadavg(), "resample_dims": args.resample, "rows": []}
+    vtk_side = None
+    if any(wanted(args, name) for name, _ in VTK_ROWS):
+        vtk_side = VtkHybrid(series, lo, threads, args.resample)
+        report.update(vtk_resample_s=vtk_side.resample_s, vtk_mask_s=vtk_side.mask_s,
+                      vtk_tets=vtk_side.tets.GetNumberOfCells())
+        print(f"VTK: {report['vtk_tets']} tetrahedra, AMR resampled to {args.resample}^3 in "
+              f"{vtk_side.resample_s:.1f} s, near-body mask in {vtk_side.mask_s:.1f} s",
+              flush=True)
 
     # hv's reference (--method reference) of both grids, one frame at the reference size.
     references = {}
@@ -703,6 +698,9 @@ def hybrid_main(args):
             light = "on" if lit else "off"
             hv_images = {}
             for name, store, extra in HV_ROWS:
+                if not wanted(args, name):
+                    hv_images[name] = None
+                    continue
                 tag = f"{slug(name)}_{'lit' if lit else 'unlit'}_{size}"
                 try:
                     rgb, times, first = hv_render(args.bin, stores[store], scenes[lit], out, tag,
@@ -733,6 +731,8 @@ def hybrid_main(args):
                 print(json.dumps(row), flush=True)
             montage = []
             for name, what in VTK_ROWS:
+                if not wanted(args, name):
+                    continue
                 tag = f"vtk_{what}_{'lit' if lit else 'unlit'}_{size}"
                 rgb, times, first = vtk_side.render(what, size, HYBRID_CAMERA, lo, hi, lit,
                                                     args.repeat, os.path.join(out, tag + ".png"))
@@ -746,8 +746,10 @@ def hybrid_main(args):
                 montage += [np.zeros_like(rgb) if peer is None else peer, rgb]
             write_report(out, report)
             # Each VTK image beside its hv peer: both grids, near-body, AMR (display colours).
-            write_display_png(os.path.join(out, f"montage_{'lit' if lit else 'unlit'}_{size}.png"),
-                              np.concatenate(montage, axis=1))
+            if montage:
+                write_display_png(
+                    os.path.join(out, f"montage_{'lit' if lit else 'unlit'}_{size}.png"),
+                    np.concatenate(montage, axis=1))
     report["load_average_end"] = os.getloadavg()
     write_report(out, report)
     table = hybrid_table(report, args.size, lightings)
@@ -776,6 +778,8 @@ def smoke_check(report, out, last_frame):
             peer = VTK_PEER[dict((n, w) for n, w in VTK_ROWS)[row["renderer"]]]
             light = "lit" if row["lighting"] == "on" else "unlit"
             hv_png = os.path.join(out, f"{slug(peer)}_{light}_{row['size']}.{last_frame:04d}.png")
+            if not os.path.exists(hv_png):
+                continue  # the peer's own row has failed (reported there)
             hv_rgb = srgb_to_linear(read_png_rgb(hv_png))
             black = image_difference(np.zeros_like(hv_rgb), hv_rgb)["psnr_db"]
             if "vs_hv" not in row or row["vs_hv"]["psnr_db"] < black + 5.0:
@@ -785,6 +789,10 @@ def smoke_check(report, out, last_frame):
         print(f"smoke: {failure}", file=sys.stderr)
     print("smoke: " + (f"{len(failures)} failure(s)" if failures else "ok"))
     return 1 if failures else 0
+
+
+def wanted(args, name):
+    return not args.rows or any(part.lower() in name.lower() for part in args.rows)
 
 
 def write_report(out, report):
@@ -897,6 +905,8 @@ def main():
     hybrid.add_argument("--resample", type=int, default=256,
                         help="side of the image VTK resamples the AMR to (default 256)")
     hybrid.add_argument("--threads", type=int, default=0, help="hv and VTK threads (0: all cores)")
+    hybrid.add_argument("--rows", nargs="+", default=None, metavar="TEXT",
+                        help="only the rows whose name contains one of these (e.g. 'AMR alone')")
     hybrid.add_argument("--smoke", action="store_true",
                         help="the CTest's quick check: --variant tiny --size 64 --reference-size 64 "
                              "--resample 64, both lightings, then check the images (exit 1)")
