@@ -203,4 +203,49 @@ HV_HOST_DEVICE inline bool integrate_segment(const RenderParams& params, float s
   return true;
 }
 
+// Bilinear blend of the four table entries around (i + f0, j + f1), q pointing at (i, j).
+HV_HOST_DEVICE inline Vec4f step_table_blend(const Vec4f* q, int32_t size, float f0, float f1) {
+  const Vec4f front0 = q[0] + (q[1] - q[0]) * f1;
+  const Vec4f front1 = q[size] + (q[size + 1] - q[size]) * f1;
+  return front0 + (front1 - front0) * f0;
+}
+
+// One regular step of the AMR march (its length the step of table `table`, render_params.h
+// StepTables) with scalar s0 -> s1 and shading sh0 -> sh1, from the table by one bilinear
+// lookup; t0 and len place it on the ray (depth image). Returns false and adds nothing where
+// the table cannot give it (a value outside the table's range, or not finite): the caller then
+// integrates the segment with integrate_segment.
+HV_HOST_DEVICE inline bool integrate_step_table(const RenderParams& params, int32_t table, float s0,
+                                                float s1, ShadeTerms sh0, ShadeTerms sh1, float t0,
+                                                float len, RayAccum& acc) {
+  const StepTables& st = params.step_tables;
+  const float last = static_cast<float>(st.size - 1);
+  const float x0 = (s0 - st.lo) * st.scale, x1 = (s1 - st.lo) * st.scale;
+  if (!(x0 >= 0.0f && x0 <= last && x1 >= 0.0f && x1 <= last)) return false;
+  // A clear segment adds nothing, as by integrate_segment (the blend of a table cell that
+  // straddles a clear range's end would add a little).
+  if (segment_clear(params.tf, s0, s1)) return true;
+  const int32_t i0 = min_of(static_cast<int32_t>(x0), st.size - 2);
+  const int32_t i1 = min_of(static_cast<int32_t>(x1), st.size - 2);
+  const uint64_t plane = static_cast<uint64_t>(st.size) * static_cast<uint64_t>(st.size);
+  const Vec4f* q =
+      st.planes.data() +
+      static_cast<uint64_t>(table) * static_cast<uint64_t>(st.planes_per_table) * plane +
+      static_cast<uint64_t>(i0) * static_cast<uint64_t>(st.size) + static_cast<uint64_t>(i1);
+  const float f0 = x0 - static_cast<float>(i0), f1 = x1 - static_cast<float>(i1);
+  const Vec4f e = step_table_blend(q, st.size, f0, f1);
+  const float opacity = clamp_to(e.w, 0.0f, 1.0f);
+  Vec3f color{e.x * sh0.diffuse + opacity * sh0.specular,
+              e.y * sh0.diffuse + opacity * sh0.specular,
+              e.z * sh0.diffuse + opacity * sh0.specular};
+  if (sh1.diffuse != sh0.diffuse || sh1.specular != sh0.specular) {
+    if (st.planes_per_table < 2) return false;  // an unlit table (never for a lit frame)
+    const Vec4f m = step_table_blend(q + plane, st.size, f0, f1);
+    const float dd = sh1.diffuse - sh0.diffuse, ds = sh1.specular - sh0.specular;
+    color += Vec3f{m.x * dd + m.w * ds, m.y * dd + m.w * ds, m.z * dd + m.w * ds};
+  }
+  composite_piece(acc, color, 1.0f - opacity, t0, len);
+  return true;
+}
+
 }  // namespace hv

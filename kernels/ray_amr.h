@@ -27,6 +27,7 @@ struct LeafMarch {
   float s_prev = 0.0f;
   ShadeTerms sh_prev;  // valid when sh_prev_ready (else prev_shade computes it)
   int32_t sh_prev_ready = 0;
+  int32_t k_prev = -1;  // the previous sample's index k (at t_near + k dt), -1 if off that grid
 };
 
 // The shading terms of an AMR sample (its gradient costs a 32-value stencil and the shading a
@@ -70,7 +71,12 @@ HV_HOST_DEVICE inline LeafMarch march_leaf(const RenderParams& params, const Ray
   // Sample k lies at t_near + k dt (the last one at t_far), so that a skip lands on a sample
   // the march would have taken.
   const bool skipping = m.patch >= 0 && start_tet < 0 && !step.brick_starts.empty();
+  // Segments between consecutive samples of that grid are one step long: the patch's
+  // constant-step table gives them (integrate_step_table).
+  const int32_t table =
+      m.patch >= 0 && params.step_tables.size > 0 ? params.step_tables.patch_table[m.patch] : -1;
   int32_t k = 0;
+  bool on_grid = true;  // t = t_near + k dt
   float t = t_near;
   for (int32_t n = 0; n < params.max_walk_steps; ++n) {
     const Vec3f p = ray.origin + ray.dir * t;
@@ -92,8 +98,11 @@ HV_HOST_DEVICE inline LeafMarch march_leaf(const RenderParams& params, const Ray
         if (!segment_clear(params.tf, m.s_prev, s)) {
           sh = amr_shade<S>(params, m.patch, p, ray.dir);
           sh_ready = 1;
-          if (!integrate_segment(params, m.s_prev, s, prev_shade<S>(params, ray, m), sh, m.t_prev,
-                                 t - m.t_prev, acc)) {
+          const ShadeTerms& sh0 = prev_shade<S>(params, ray, m);
+          const bool regular = table >= 0 && on_grid && m.k_prev >= 0 && k == m.k_prev + 1;
+          if (!(regular && integrate_step_table(params, table, m.s_prev, s, sh0, sh, m.t_prev,
+                                                t - m.t_prev, acc)) &&
+              !integrate_segment(params, m.s_prev, s, sh0, sh, m.t_prev, t - m.t_prev, acc)) {
             ++stats.nan_samples;
           }
           if (is_opaque(acc)) return m;
@@ -104,6 +113,7 @@ HV_HOST_DEVICE inline LeafMarch march_leaf(const RenderParams& params, const Ray
       m.s_prev = s;
       m.sh_prev = sh;
       m.sh_prev_ready = sh_ready;
+      m.k_prev = on_grid ? k : -1;
       // Empty-space skipping: in a brick whose whole value range is clear every segment
       // between samples inside it is clear, so the march goes on from the last sample in it
       // (kept at a hundredth of a step or more from the brick's side). The segment from here to
@@ -127,7 +137,8 @@ HV_HOST_DEVICE inline LeafMarch march_leaf(const RenderParams& params, const Ray
     if (t >= t_far) return m;
     ++k;
     const float next = t_near + static_cast<float>(k) * dt;
-    t = next > t && next < t_far ? next : t_far;  // a step below float resolution ends the leaf
+    on_grid = next > t && next < t_far;
+    t = on_grid ? next : t_far;  // a step below float resolution ends the leaf
   }
   ++stats.bound_hits;
   return m;

@@ -57,6 +57,28 @@ struct TfView {
   float clear_above = 3.0e38f;
 };
 
+// Constant-step pre-integration (docs/rendering.md): inside one AMR patch the march steps by
+// one length, so the integral of such a segment is a function of its two end values alone. Per
+// step length one table of size x size nodes over the scalar range [lo, lo + (size-1) / scale]
+// holds it (node (i, j): front value at coordinate i, back value at j), built exactly on the
+// host (lib/render/preintegration.cpp, build_step_table) and read by one bilinear lookup
+// (integrate_step_table). A table is planes_per_table planes of size * size entries, row i
+// (front) by column j (back):
+//   plane 0: (E.rgb, opacity), E = int_0^1 L tau c T du, opacity = 1 - T(1)
+//   plane 1 (lit frames): (E1.rgb, A1), E1 = int_0^1 u L tau c T du, A1 = int_0^1 u L tau T du
+// so that a segment shaded D0 -> D1, S0 -> S1 (ShadeTerms at its ends) adds
+//   D0 E + (D1 - D0) E1 + S0 opacity + (S1 - S0) A1.
+// size 0: no tables, every segment integrated by integrate_segment.
+struct StepTables {
+  Span<const Vec4f> planes;         // every table, one after the other
+  Span<const int32_t> patch_table;  // per step patch: its table, -1 for none
+  int32_t size = 0;
+  int32_t planes_per_table = 1;
+  float lo = 0.0f;
+  float scale = 1.0f;
+  uint64_t generation = 0;  // changes when the tables do (the GPU backend re-uploads then)
+};
+
 // Blinn-Phong parameters (renderer.h Lighting), the light direction resolved to a unit world
 // vector (a headlight already replaced by -forward).
 struct ShadeParams {
@@ -82,6 +104,7 @@ struct RenderParams {
   TfView tf;
   ShadeParams shade;
   int32_t preintegration = 1;  // 1: exact segment integration; 0: one midpoint sample
+  StepTables step_tables;      // the AMR march's regular steps (preintegration only)
   Vec4f background;            // premultiplied
 
   // Boundary triangles (multi-pass peeling) and all tetrahedra (reference point location).

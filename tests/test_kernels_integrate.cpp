@@ -220,3 +220,174 @@ TEST_CASE("clear ranges: zero extinction at the table's ends, and such segments 
   const TfView none = make_tf_view(dark, -1.0f, 1.0f);
   CHECK(segment_clear(none, -100.0f, 100.0f));
 }
+
+namespace {
+
+// A lit constant-step table (render_params.h StepTables) of `size` nodes over [lo, hi] for
+// segments of length `len` through t's transfer function, and the parameters that read it.
+struct StepTable {
+  std::vector<Vec4f> planes;
+  RenderParams params;
+  StepTable(const Table& t, float lo, float hi, int size, float len) : params(t.params) {
+    planes.resize(2 * size_t(size) * size_t(size));
+    build_step_table(t.params.tf, lo, hi, size, len, true, planes.data());
+    params.step_tables.planes = Span<const Vec4f>(planes.data(), planes.size());
+    params.step_tables.size = size;
+    params.step_tables.planes_per_table = 2;
+    params.step_tables.lo = lo;
+    params.step_tables.scale = float(size - 1) / (hi - lo);
+  }
+};
+
+// What integrate_step_table blends, picked out by the shading: emission E and opacity (plain),
+// the u-moment of emission E1 (diffuse 0 -> 1), the u-moment of opacity A1 (specular 0 -> 1).
+struct Moments {
+  Vec3f e, e1;
+  float opacity = 0, a1 = 0;
+};
+
+Moments moments(const RenderParams& params, float s0, float s1, float len, bool table) {
+  const ShadeTerms plain{1, 0}, zero{0, 0}, diffuse{1, 0}, specular{0, 1};
+  RayAccum a, b, c;
+  auto run = [&](ShadeTerms sh0, ShadeTerms sh1, RayAccum& acc) {
+    if (table) {
+      REQUIRE(integrate_step_table(params, 0, s0, s1, sh0, sh1, 0.0f, len, acc));
+    } else {
+      REQUIRE(integrate_segment(params, s0, s1, sh0, sh1, 0.0f, len, acc));
+    }
+  };
+  run(plain, plain, a);
+  run(zero, diffuse, b);
+  run(zero, specular, c);
+  return {a.color, b.color, 1.0f - a.transmittance, c.color.x};
+}
+
+// The colourful function of the test above: 17 entries over [-1, 3].
+std::vector<Vec4f> varied_tf() {
+  std::vector<Vec4f> tf;
+  for (int i = 0; i < 17; ++i) {
+    const float x = float(i) / 16.0f;
+    tf.push_back({x, 1.0f - x, 0.5f + 0.5f * std::sin(9.0f * x), 3.0f * x * x + 0.1f});
+  }
+  return tf;
+}
+
+}  // namespace
+
+TEST_CASE("constant-step table: every node is the exact integral of its segment",
+          "[kernels][integrate][step_table]") {
+  // Nodes every 5/32 over [-1.5, 3.5], entries every 1/4 over [-1, 3]: nodes fall between
+  // entries and beyond the function's range (where it is clamped).
+  const std::vector<Vec4f> tf = varied_tf();
+  const Table t(tf, -1.0f, 3.0f);
+  const float lo = -1.5f, hi = 3.5f, len = 0.7f;
+  const int size = 33;
+  const StepTable st(t, lo, hi, size, len);
+  for (const auto& [i, j] : {std::pair{0, 0},
+                             {0, 32},
+                             {32, 0},
+                             {5, 6},
+                             {6, 5},
+                             {16, 16},
+                             {3, 29},
+                             {30, 2},
+                             {11, 12},
+                             {20, 17},
+                             {32, 32}}) {
+    const float s0 = lo + float(i) * (hi - lo) / float(size - 1);
+    const float s1 = lo + float(j) * (hi - lo) / float(size - 1);
+    INFO("node (" << i << ", " << j << "): " << s0 << " -> " << s1);
+    const Moments got = moments(st.params, s0, s1, len, true);
+    const Moments want = moments(t.params, s0, s1, len, false);
+    for (int c = 0; c < 3; ++c) {
+      CHECK(got.e[c] == Approx(want.e[c]).margin(2e-5));
+      CHECK(got.e1[c] == Approx(want.e1[c]).margin(2e-5));
+    }
+    CHECK(got.opacity == Approx(want.opacity).margin(2e-5));
+    CHECK(got.a1 == Approx(want.a1).margin(2e-5));
+  }
+}
+
+TEST_CASE("constant-step table: between nodes within the bilinear bound",
+          "[kernels][integrate][step_table]") {
+  // Bound. The lookup is sum_c w_c f(c) over the cell's corners c, so its error at x is at most
+  // sum_c w_c |f(x) - f(c)| <= sum_c w_c (K0 |x0 - c0| + K1 |x1 - c1|) <= h (K0 + K1) / 2, h the
+  // node spacing (sum_c w_c |x0 - c0| = 2 h f0 (1 - f0) <= h / 2), K0, K1 the Lipschitz constants
+  // of f in the front and back values. Moving the back value by d moves s(u) by u d and the
+  // optical depth to u by at most L Lt d u^2 / 2 (Lt: the extinction's Lipschitz constant in s),
+  // so the opacity 1 - T(1) moves by at most L Lt d / 2, and emission (colour c, tau c of
+  // Lipschitz constant Lg and bound G) by at most L d (Lg / 2 + G L Lt / 6); the front value
+  // likewise with 1 - u: L Lt d / 2 and L d (Lg / 2 + G L Lt / 3). Hence
+  //   opacity: h L Lt / 2,   emission: h L (Lg + G L Lt / 2) / 2,
+  // and the same for the u-moments (their weight u is at most 1), A1 taking c = 1. Plus the
+  // nodes' own float error (2e-5 above).
+  const std::vector<Vec4f> tf = varied_tf();
+  const Table t(tf, -1.0f, 3.0f);
+  const float lo = -1.5f, hi = 3.5f, len = 0.7f;
+  const int size = 129;
+  const StepTable st(t, lo, hi, size, len);
+  const double per_s = t.params.tf.scale;  // entries per scalar unit
+  double lt = 0, tau_max = 0, lg[3] = {0, 0, 0}, g[3] = {0, 0, 0};
+  for (size_t i = 0; i + 1 < tf.size(); ++i) {
+    const Vec4f a = tf[i], b = tf[i + 1];
+    lt = std::max(lt, std::fabs(double(b.w) - a.w) * per_s);
+    tau_max = std::max({tau_max, double(a.w), double(b.w)});
+    const float ca[3] = {a.x, a.y, a.z}, cb[3] = {b.x, b.y, b.z};
+    for (int c = 0; c < 3; ++c) {
+      const double c_max = std::max(std::fabs(ca[c]), std::fabs(cb[c]));
+      lg[c] = std::max(lg[c], (std::fabs(double(b.w) - a.w) * c_max +
+                               std::max(a.w, b.w) * std::fabs(double(cb[c]) - ca[c])) *
+                                  per_s);
+      g[c] = std::max({g[c], std::fabs(double(a.w) * ca[c]), std::fabs(double(b.w) * cb[c])});
+    }
+  }
+  const double h = double(hi - lo) / (size - 1), nodes = 2e-5;
+  const double bound_opacity = h * len * lt / 2 + nodes;
+  const double bound_a1 = h * len * (lt + tau_max * len * lt / 2) / 2 + nodes;
+  double worst = 0;  // the largest error over its bound
+  uint32_t seed = 12345;
+  auto uniform = [&] {
+    seed = seed * 1664525u + 1013904223u;
+    return lo + (hi - lo) * float(seed >> 8) / float(1 << 24);
+  };
+  for (int n = 0; n < 3000; ++n) {
+    const float s0 = uniform();
+    // Half the pairs close together, as the march's neighbouring samples mostly are.
+    const float s1 = n % 2 ? uniform() : std::clamp(s0 + 0.05f * (uniform() - 1.0f), lo, hi);
+    INFO(s0 << " -> " << s1);
+    const Moments got = moments(st.params, s0, s1, len, true);
+    const Moments want = moments(t.params, s0, s1, len, false);
+    for (int c = 0; c < 3; ++c) {
+      const double bound_e = h * len * (lg[c] + g[c] * len * lt / 2) / 2 + nodes;
+      CHECK(std::fabs(got.e[c] - want.e[c]) <= bound_e);
+      CHECK(std::fabs(got.e1[c] - want.e1[c]) <= bound_e);
+      worst = std::max(worst, std::fabs(got.e[c] - want.e[c]) / bound_e);
+    }
+    CHECK(std::fabs(got.opacity - want.opacity) <= bound_opacity);
+    CHECK(std::fabs(got.a1 - want.a1) <= bound_a1);
+    worst = std::max(worst, std::fabs(got.opacity - want.opacity) / bound_opacity);
+  }
+  // The bound is not vacuous: the table is not exact between nodes.
+  CHECK(worst > 0.01);
+}
+
+TEST_CASE("constant-step table: values outside it are left to the exact integrator",
+          "[kernels][integrate][step_table]") {
+  const Table t(varied_tf(), -1.0f, 3.0f);
+  const StepTable st(t, -1.0f, 3.0f, 17, 0.5f);
+  for (const auto& [s0, s1] :
+       {std::pair{-1.01f, 0.0f}, {0.0f, 3.01f}, {NAN, 1.0f}, {1.0f, INFINITY}}) {
+    RayAccum acc;
+    CHECK_FALSE(integrate_step_table(st.params, 0, s0, s1, {}, {}, 0.0f, 0.5f, acc));
+    CHECK(acc.transmittance == 1.0f);
+    CHECK(acc.color.x == 0.0f);
+  }
+  // A table without its lit plane cannot shade a segment whose shading varies.
+  RenderParams unlit = st.params;
+  unlit.step_tables.planes_per_table = 1;
+  RayAccum acc;
+  CHECK(integrate_step_table(unlit, 0, 0.5f, 1.0f, {}, {}, 0.0f, 0.5f, acc));
+  CHECK(acc.transmittance < 1.0f);
+  RayAccum lit;
+  CHECK_FALSE(integrate_step_table(unlit, 0, 0.5f, 1.0f, {0.3f, 0}, {1, 0.2f}, 0.0f, 0.5f, lit));
+}

@@ -472,3 +472,49 @@ TEST_CASE("empty-space skipping over clear AMR bricks changes no pixel and saves
     }
   }
 }
+
+TEST_CASE("constant-step tables change a frame by their interpolation error only",
+          "[render][methods][step_table]") {
+  // The AMR march's regular steps from 256-node tables against the same frames
+  // integrated exactly (size 0): the tables must be used (the frames differ) and agree within
+  // their error; an 8-node table's error must show, so a wrong table cannot pass.
+  const StepArrays step = hybrid_fixture(2);
+  RenderSettings settings = settings_for(Method::multi_pass, 0.0f, 1.0f, 64, [](float s) {
+    return Vec4f{s, 0.3f + 0.5f * std::sin(7.0f * s) * std::sin(7.0f * s), 1.0f - s,
+                 0.2f + 2.5f * s * s};
+  });
+  // Long steps (two voxels) so that a segment's values span much of the function, where a
+  // table with its front and back values exchanged is far from exact.
+  settings.fine_samples_per_voxel = settings.coarse_samples_per_voxel = 0.5f;
+  const CameraView cam = hybrid_camera(48);
+  for (const bool light : {false, true}) {
+    settings.lighting.enabled = light;
+    for (const Method method : {Method::multi_pass, Method::single_pass}) {
+      settings.method = method;
+      Renderer renderer;
+      renderer.set_step(step.view());
+      settings.step_table_size = 0;
+      const FrameImage exact = renderer.render(cam, settings);
+      settings.step_table_size = 256;
+      const FrameImage tabled = renderer.render(cam, settings);
+      settings.step_table_size = 8;
+      const FrameImage coarse = renderer.render(cam, settings);
+      size_t differ = 0, covered = 0;
+      for (size_t p = 0; p < exact.rgba.size(); ++p) {
+        if (!(exact.rgba[p] == tabled.rgba[p])) ++differ;
+        if (exact.rgba[p].w > 0.05f) ++covered;
+      }
+      const double db = psnr(tabled, exact), coarse_db = psnr(coarse, exact);
+      WARN(method_name(method) << (light ? " lit" : " unlit") << ": tables " << db
+                               << " dB from exact integration, 8 nodes " << coarse_db << " dB");
+      CHECK(covered > exact.rgba.size() / 10);
+      CHECK(differ > exact.rgba.size() / 20);
+      CHECK(db > 60.0);
+      CHECK(coarse_db < db - 15.0);
+      // The same segments, but for a few rays that end (opaque) a step earlier or later.
+      CHECK(std::fabs(double(tabled.stats.steps) - double(exact.stats.steps)) <
+            1e-4 * double(exact.stats.steps));
+      CHECK(all_finite(tabled));
+    }
+  }
+}

@@ -141,6 +141,7 @@ fine_samples_per_voxel = 3
 coarse_samples_per_voxel = 12.5
 preintegration = false
 preintegration_table_size = 128
+step_table_size = 64
 reference_step = 0.01
 [animation]
 frame_rate = 30
@@ -187,6 +188,7 @@ step_mode = "clamp"
   CHECK(s.coarse_samples_per_voxel == 12.5f);
   CHECK_FALSE(s.preintegration);
   CHECK(s.preintegration_table_size == 128);
+  CHECK(s.step_table_size == 64);
   CHECK(s.reference_step == 0.01f);
   CHECK(s.frame_rate == 30.0);
   CHECK(s.frame_count == 90);
@@ -199,6 +201,7 @@ step_mode = "clamp"
   CHECK(rs.method == Method::single_pass);
   CHECK_FALSE(rs.preintegration);
   CHECK(rs.preintegration_table_size == 128);
+  CHECK(rs.step_table_size == 64);
   CHECK(rs.fine_samples_per_voxel == 3.0f);
   CHECK(rs.coarse_samples_per_voxel == 12.5f);
   CHECK(rs.reference_step == 0.01f);
@@ -300,6 +303,8 @@ TEST_CASE("scene errors name the file, the line and the key", "[scene]") {
   CHECK_THAT(scene_error("[image]\nwidth = 1.5\n"), Contains("image.width: expected an integer"));
   CHECK_THAT(scene_error("[sampling]\npreintegration = 1\n"),
              Contains("sampling.preintegration: expected true or false"));
+  CHECK_THAT(scene_error("[sampling]\nstep_table_size = 1\n"),
+             Contains("sampling.step_table_size: 1 is neither 0 (off) nor 2 or more"));
   CHECK_THAT(scene_error("[transfer_function]\ncolors = [[0, 1, 1]]\n"),
              Contains("transfer_function.colors[0]: expected an array of 4 numbers"));
   // Names from closed sets.

@@ -69,6 +69,7 @@ json frame_recipe(const FrameRecipeInputs& in) {
         {"coarse_samples_per_voxel", scene.coarse_samples_per_voxel},
         {"preintegration", scene.preintegration},
         {"preintegration_table_size", scene.preintegration_table_size},
+        {"step_table_size", scene.step_table_size},
         {"reference_step", scene.reference_step}}},
   };
   const Annotations& a = scene.annotations;

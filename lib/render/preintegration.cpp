@@ -1,8 +1,11 @@
 #include "render/preintegration.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/error.h"
+#include "core/parallel.h"
+#include "kernels/integrate.h"
 
 namespace hv {
 
@@ -64,6 +67,120 @@ TfTable prepare_tf_table(const RenderSettings& settings) {
     table.entries[i] = tf[k] * (1.0f - w) + tf[k + 1] * w;
   }
   return table;
+}
+
+namespace {
+
+// What a run of consecutive node-grid cells adds along a ray, shading left out: transmittance
+// T, emission e (int L tau c T), and the moments of emission and of opacity in the cell index
+// w along the run (w = k + v in its k-th cell, v in [0, 1]), which give the emission weighted by
+// the segment's fraction u = w / n (the shading's linear blend, integrate.h).
+struct CellRun {
+  double trans = 1.0;
+  double e[3] = {0, 0, 0};
+  double e_w[3] = {0, 0, 0};
+  double opacity_w = 0.0;
+  double n = 0.0;  // cells
+};
+
+// a then b along the ray.
+CellRun compose(const CellRun& a, const CellRun& b) {
+  CellRun r;
+  r.trans = a.trans * b.trans;
+  for (int c = 0; c < 3; ++c) {
+    r.e[c] = a.e[c] + a.trans * b.e[c];
+    r.e_w[c] = a.e_w[c] + a.trans * (b.e_w[c] + a.n * b.e[c]);
+  }
+  r.opacity_w = a.opacity_w + a.trans * (b.opacity_w + a.n * (1.0 - b.trans));
+  r.n = a.n + b.n;
+  return r;
+}
+
+// One segment s0 -> s1 of length len by the exact integrator: its emission and transmittance,
+// and (lit) its moments in u.
+CellRun integrate_run(const RenderParams& params, float s0, float s1, float len, bool lit) {
+  CellRun run;
+  run.n = 1.0;
+  RayAccum plain;
+  integrate_segment(params, s0, s1, ShadeTerms{1.0f, 0.0f}, ShadeTerms{1.0f, 0.0f}, 0.0f, len,
+                    plain);
+  run.trans = plain.transmittance;
+  run.e[0] = plain.color.x;
+  run.e[1] = plain.color.y;
+  run.e[2] = plain.color.z;
+  if (lit) {
+    RayAccum by_u, opacity_u;
+    integrate_segment(params, s0, s1, ShadeTerms{0.0f, 0.0f}, ShadeTerms{1.0f, 0.0f}, 0.0f, len,
+                      by_u);
+    integrate_segment(params, s0, s1, ShadeTerms{0.0f, 0.0f}, ShadeTerms{0.0f, 1.0f}, 0.0f, len,
+                      opacity_u);
+    run.e_w[0] = by_u.color.x;
+    run.e_w[1] = by_u.color.y;
+    run.e_w[2] = by_u.color.z;
+    run.opacity_w = opacity_u.color.x;
+  }
+  return run;
+}
+
+void store(const CellRun& run, uint64_t index, uint64_t plane, bool lit, Vec4f* out) {
+  out[index] = Vec4f{float(run.e[0]), float(run.e[1]), float(run.e[2]), float(1.0 - run.trans)};
+  if (lit) {
+    const double inv = 1.0 / std::max(run.n, 1.0);
+    out[plane + index] = Vec4f{float(run.e_w[0] * inv), float(run.e_w[1] * inv),
+                               float(run.e_w[2] * inv), float(run.opacity_w * inv)};
+  }
+}
+
+}  // namespace
+
+void build_step_table(const TfView& tf, float lo, float hi, int size, float step, bool lit,
+                      Vec4f* out) {
+  HV_CHECK(size >= 2 && hi > lo && step > 0.0f);
+  RenderParams params;  // the exact integrator alone
+  params.tf = tf;
+  params.preintegration = 1;
+  const int n = size;
+  const uint64_t plane = uint64_t(n) * uint64_t(n);
+  std::vector<float> node(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    node[i] = static_cast<float>(double(lo) + (double(hi) - double(lo)) * i / (n - 1));
+  }
+  node[n - 1] = hi;
+  // Diagonal d in [0, 2n - 2]: m = d - (n - 1), back node = front node + m.
+  parallel_for(0, 2 * int64_t(n) - 1, [&](int64_t d) {
+    const int m = static_cast<int>(d) - (n - 1);
+    if (m == 0) {
+      for (int i = 0; i < n; ++i) {
+        store(integrate_run(params, node[i], node[i], step, lit), uint64_t(i) * n + i, plane, lit,
+              out);
+      }
+      return;
+    }
+    const int w = std::abs(m), cells = n - 1;
+    const float len = step / static_cast<float>(w);
+    // The cells in ray order: forward (m > 0) cell c runs node c -> c + 1; backward, run q is
+    // cell cells - 1 - q from its upper node down.
+    std::vector<CellRun> run(static_cast<size_t>(cells)), prefix(run.size()), suffix(run.size());
+    for (int q = 0; q < cells; ++q) {
+      const int c = m > 0 ? q : cells - 1 - q;
+      run[q] = m > 0 ? integrate_run(params, node[c], node[c + 1], len, lit)
+                     : integrate_run(params, node[c + 1], node[c], len, lit);
+    }
+    // Sliding windows of w runs: within blocks of w, prefix and suffix compositions; a window
+    // is a block's suffix then the next block's prefix.
+    for (int b0 = 0; b0 < cells; b0 += w) {
+      const int b1 = std::min(b0 + w, cells);
+      prefix[b0] = run[b0];
+      for (int j = b0 + 1; j < b1; ++j) prefix[j] = compose(prefix[j - 1], run[j]);
+      suffix[b1 - 1] = run[b1 - 1];
+      for (int j = b1 - 2; j >= b0; --j) suffix[j] = compose(run[j], suffix[j + 1]);
+    }
+    for (int q = 0; q + w <= cells; ++q) {
+      const CellRun window = q % w == 0 ? suffix[q] : compose(suffix[q], prefix[q + w - 1]);
+      const int front = m > 0 ? q : cells - q;
+      store(window, uint64_t(front) * n + uint64_t(front + m), plane, lit, out);
+    }
+  });
 }
 
 }  // namespace hv

@@ -29,4 +29,15 @@ TfView make_tf_view(const std::vector<Vec4f>& entries, float tf_min, float tf_ma
 // size below 2.
 TfTable prepare_tf_table(const RenderSettings& settings);
 
+// Constant-step pre-integration (kernels/render_params.h StepTables): the table of segments of
+// length `step` through `tf`, size x size nodes over [lo, hi] (size >= 2, hi > lo), written to
+// out (one plane of size * size entries, two when lit). Every node is the exact integral of its
+// segment (integrate_segment, whatever the table's resolution against the transfer function's):
+// along a diagonal of the table (back node = front node + m) the segments are m cells of the
+// node grid of length step / |m| each, so the cells are integrated once per diagonal and each
+// node composes its m of them (a sliding window, in double). Cost per table: 2 size cells
+// integrated per diagonal, about 2 size^2 cells and 3 size^2 compositions in all, on the pool.
+void build_step_table(const TfView& tf, float lo, float hi, int size, float step, bool lit,
+                      Vec4f* out);
+
 }  // namespace hv

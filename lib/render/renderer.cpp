@@ -1,10 +1,12 @@
 #include "render/renderer.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 
 #include "core/error.h"
+#include "kernels/amr_sample.h"
 #include "kernels/bvh.h"
 #include "render/backend.h"
 #include "render/bvh_build.h"
@@ -38,7 +40,46 @@ struct StepState {
   float finest_spacing = 0.0f;  // smallest AMR sample spacing, 0 without AMR
   float typical_edge = 0.0f;    // median tetrahedron edge length, 0 without tetrahedra
   int32_t max_walk_steps = 1 << 16;
+  AmrRange amr_range{0.0f, 0.0f};  // finite AMR sample values' range (amr_range_known)
+  bool amr_range_known = false;
 };
+
+// The constant-step tables of the last frame, kept while the transfer function, the shading
+// switch, the resolution and the step lengths stay (a movie builds them once).
+struct StepTableCache {
+  std::vector<Vec4f> tf_entries;
+  float tf_min = 0, tf_max = 0, lo = 0, hi = 0;
+  int size = 0;
+  bool lit = false;
+  std::vector<float> steps;
+  std::shared_ptr<const std::vector<Vec4f>> planes;
+  uint64_t generation = 0;
+
+  bool same(const StepTableCache& o) const {
+    return tf_entries == o.tf_entries && tf_min == o.tf_min && tf_max == o.tf_max && lo == o.lo &&
+           hi == o.hi && size == o.size && lit == o.lit && steps == o.steps;
+  }
+};
+
+// The range of the step's finite AMR values: from the bricks' ranges where the store has them.
+AmrRange amr_value_range(const StepView& step) {
+  float lo = INFINITY, hi = -INFINITY;
+  auto add = [&](float v) {
+    if (std::isfinite(v)) {
+      lo = std::min(lo, v);
+      hi = std::max(hi, v);
+    }
+  };
+  if (!step.brick_ranges.empty()) {
+    for (const AmrRange& r : step.brick_ranges) {
+      add(r.lo);
+      add(r.hi);
+    }
+  } else {
+    for (float v : step.amr_values) add(v);
+  }
+  return lo <= hi ? AmrRange{lo, hi} : AmrRange{0.0f, 0.0f};
+}
 
 }  // namespace
 
@@ -46,6 +87,7 @@ struct Renderer::State {
   DeviceOptions device;
   std::unique_ptr<Backend> backend;  // kept across steps
   StepState step;
+  StepTableCache step_tables;  // kept across steps
 };
 
 Renderer::Renderer(const DeviceOptions& device) : state_(std::make_unique<State>()) {
@@ -157,6 +199,13 @@ PreparedFrame Renderer::prepare(const CameraView& camera, const RenderSettings& 
   params.fine_samples_per_voxel = settings.fine_samples_per_voxel;
   params.max_level = s.max_level;
   params.max_walk_steps = s.max_walk_steps;
+  if (settings.step_table_size < 0 || settings.step_table_size == 1) {
+    fail(ExitCode::usage, "step_table_size: {} is neither 0 (off) nor 2 or more",
+         settings.step_table_size);
+  }
+  if (settings.preintegration && settings.step_table_size > 0 && step.has_amr()) {
+    prepare_step_tables(frame, settings, table.tf_min, table.tf_max);
+  }
 
   // Probe step for near-body leaves without AMR, and the automatic reference step.
   float cell = 0.0f;
@@ -191,6 +240,57 @@ PreparedFrame Renderer::prepare(const CameraView& camera, const RenderSettings& 
   }
   params.camera_tets = make_span(camera_tets);
   return frame;
+}
+
+void Renderer::prepare_step_tables(PreparedFrame& frame, const RenderSettings& settings,
+                                   float tf_min, float tf_max) {
+  StepState& s = state_->step;
+  RenderParams& params = frame.params;
+  if (!s.amr_range_known) {
+    s.amr_range = amr_value_range(s.step);
+    s.amr_range_known = true;
+  }
+  StepTableCache want;
+  want.tf_entries = frame.tf_entries;
+  want.tf_min = tf_min;
+  want.tf_max = tf_max;
+  // The tables span the transfer function's range and the AMR values' (a segment with an end
+  // outside them is integrated exactly).
+  want.lo = std::min(tf_min, s.amr_range.lo);
+  want.hi = std::max(tf_max, s.amr_range.hi);
+  want.size = settings.step_table_size;
+  want.lit = params.shade.enabled != 0;
+  // One table per distinct step length (in practice one per level), in the march's arithmetic.
+  frame.patch_table.resize(s.step.patches.size());
+  for (size_t i = 0; i < s.step.patches.size(); ++i) {
+    const float dt = amr_step(params, s.step.patches[i]);
+    auto it = std::find(want.steps.begin(), want.steps.end(), dt);
+    if (it == want.steps.end()) it = want.steps.insert(want.steps.end(), dt);
+    frame.patch_table[i] = static_cast<int32_t>(it - want.steps.begin());
+  }
+  StepTableCache& cache = state_->step_tables;
+  if (!cache.planes || !cache.same(want)) {
+    static std::atomic<uint64_t> generations{0};
+    const int planes = want.lit ? 2 : 1;
+    const uint64_t per_table = uint64_t(planes) * uint64_t(want.size) * uint64_t(want.size);
+    auto built = std::make_shared<std::vector<Vec4f>>(per_table * want.steps.size());
+    for (size_t t = 0; t < want.steps.size(); ++t) {
+      build_step_table(params.tf, want.lo, want.hi, want.size, want.steps[t], want.lit,
+                       built->data() + t * per_table);
+    }
+    want.planes = std::move(built);
+    want.generation = ++generations;
+    cache = std::move(want);
+  }
+  frame.step_table_planes = cache.planes;
+  StepTables& st = params.step_tables;
+  st.planes = make_span(*cache.planes);
+  st.patch_table = make_span(frame.patch_table);
+  st.size = cache.size;
+  st.planes_per_table = cache.lit ? 2 : 1;
+  st.lo = cache.lo;
+  st.scale = static_cast<float>(cache.size - 1) / (cache.hi - cache.lo);
+  st.generation = cache.generation;
 }
 
 const DeviceOptions& Renderer::device() const {

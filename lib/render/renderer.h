@@ -31,6 +31,13 @@ struct Lighting {
   float shininess = 32.0f;
 };
 
+// The constant-step tables' default resolution (RenderSettings::step_table_size): off. Measured
+// on hv-synth small (bench/NOTES.md, issue 17 second part): 128 nodes halve an unlit frame whose
+// opacity covers most values, but no size up to 512 keeps the sharp transfer function of
+// bench/speed_accuracy within 1 % of pixels visibly different from exact integration, and a
+// table set costs 0.1 to 1 s of CPU to build.
+constexpr int kDefaultStepTableSize = 0;
+
 struct RenderSettings {
   Method method = Method::multi_pass;
   // N >= 2 entries evenly spaced over [tf_min, tf_max] (entry 0 at tf_min, entry N-1 at
@@ -49,6 +56,10 @@ struct RenderSettings {
   // sample per segment (its midpoint), the classic post-classified ray caster.
   bool preintegration = true;
   int preintegration_table_size = 1024;
+  // With preintegration: nodes per side of the constant-step tables of the AMR march's steps
+  // (kernels/render_params.h StepTables, one per step length the frame's patches use); 0: no
+  // tables, every AMR segment integrated exactly. Measured choice: docs/rendering.md.
+  int step_table_size = kDefaultStepTableSize;
   float reference_step = 0.0f;  // world units; 0: automatic (a fifth of the finest cell)
   Vec4f background{0.0f, 0.0f, 0.0f, 0.0f};  // premultiplied linear RGBA behind the volume
 };
@@ -82,6 +93,9 @@ struct PreparedFrame {
   Method method = Method::multi_pass;
   std::vector<Vec4f> tf_entries;     // params.tf.entries
   std::vector<int32_t> camera_tets;  // params.camera_tets
+  // params.step_tables: the tables (shared with the Renderer's cache) and the patches' tables.
+  std::shared_ptr<const std::vector<Vec4f>> step_table_planes;
+  std::vector<int32_t> patch_table;
 
   PreparedFrame() = default;
   PreparedFrame(PreparedFrame&&) = default;
@@ -138,6 +152,10 @@ class Renderer final : public FrameRenderer {
 
  private:
   struct State;
+  // The frame's constant-step tables (settings.step_table_size > 0), built or taken from the
+  // cache.
+  void prepare_step_tables(PreparedFrame& frame, const RenderSettings& settings, float tf_min,
+                           float tf_max);
   std::unique_ptr<State> state_;
 };
 

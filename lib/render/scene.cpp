@@ -423,7 +423,7 @@ void read_sampling(const SceneReader& r, const toml::table& root, Scene& scene) 
   const std::string p = "sampling";
   r.check_keys(*t, p,
                {"method", "fine_samples_per_voxel", "coarse_samples_per_voxel", "preintegration",
-                "preintegration_table_size", "reference_step"});
+                "preintegration_table_size", "step_table_size", "reference_step"});
   if (auto m = r.string(*t, "method", p + ".method"))
     scene.method = parse_method(
         *m, fmt::format("{}:{}: {}.method", r.source(), t->get("method")->source().begin.line, p));
@@ -437,6 +437,13 @@ void read_sampling(const SceneReader& r, const toml::table& root, Scene& scene) 
   if (auto n =
           r.integer(*t, "preintegration_table_size", p + ".preintegration_table_size", 16, 4096))
     scene.preintegration_table_size = static_cast<int>(*n);
+  if (auto n = r.integer(*t, "step_table_size", p + ".step_table_size", 0, 4096)) {
+    if (*n == 1) {
+      r.error(t->get("step_table_size"), p + ".step_table_size",
+              "1 is neither 0 (off) nor 2 or more");
+    }
+    scene.step_table_size = static_cast<int>(*n);
+  }
   if (auto v = r.number(*t, "reference_step", p + ".reference_step", 0.0, 1e30))
     scene.reference_step = float(*v);
 }
@@ -643,6 +650,7 @@ RenderSettings Scene::render_settings(ScalarRange data_range, const Box3f& domai
   s.coarse_samples_per_voxel = coarse_samples_per_voxel;
   s.preintegration = preintegration;
   s.preintegration_table_size = preintegration_table_size;
+  s.step_table_size = step_table_size;
   s.reference_step = reference_step;
   // The scene names a straight colour; the renderer composites over a premultiplied one.
   s.background = Vec4f{background.x * background.w, background.y * background.w,

@@ -75,6 +75,7 @@ struct Scene {
   float fine_samples_per_voxel = 2.0f, coarse_samples_per_voxel = 10.0f;
   bool preintegration = true;
   int preintegration_table_size = 1024;
+  int step_table_size = kDefaultStepTableSize;  // 0: off (RenderSettings::step_table_size)
   float reference_step = 0.0f;
 
   double frame_rate = 24.0;  // output frames per movie second (camera time = frame / rate)

@@ -103,6 +103,7 @@ std::string scene_to_toml(const Scene& scene, const ResolvedScene& r) {
   line("coarse_samples_per_voxel", num(scene.coarse_samples_per_voxel));
   line("preintegration", scene.preintegration ? "true" : "false");
   line("preintegration_table_size", std::to_string(scene.preintegration_table_size));
+  line("step_table_size", std::to_string(scene.step_table_size));
   line("reference_step", num(scene.reference_step));
 
   t += "\n[animation]\n";

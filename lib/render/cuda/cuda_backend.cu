@@ -71,6 +71,9 @@ struct CudaState {
   DeviceArray<BvhNode> boundary_nodes, tet_nodes;
   DeviceArray<int32_t> boundary_items, tet_items, camera_tets;
   DeviceArray<Vec4f> tf, rgba;
+  DeviceArray<Vec4f> step_tables;  // uploaded when their generation changes
+  uint64_t step_tables_generation = 0;
+  DeviceArray<int32_t> patch_table;
   DeviceArray<float> depth;
   DeviceArray<MultiPassRay> rays;
   DeviceArray<FrameCounters> counters;
@@ -212,6 +215,13 @@ class CudaBackend final : public Backend {
     }
     s.tf.assign(host_params.tf.entries, s.stream);
     params.tf.entries = s.tf.span();
+    if (host_params.step_tables.generation != s.step_tables_generation) {
+      s.step_tables.assign(host_params.step_tables.planes, s.stream);
+      s.step_tables_generation = host_params.step_tables.generation;
+    }
+    s.patch_table.assign(host_params.step_tables.patch_table, s.stream);
+    params.step_tables.planes = s.step_tables.span();
+    params.step_tables.patch_table = s.patch_table.span();
     s.boundary_nodes.mirror(host_params.boundary_bvh, s.stream);
     s.boundary_items.mirror(host_params.boundary_items, s.stream);
     s.tet_nodes.mirror(host_params.tet_bvh, s.stream);
