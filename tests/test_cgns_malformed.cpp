@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include <fmt/format.h>
 #include <catch2/catch.hpp>
 
 #include "cgns_fixture.h"
@@ -258,6 +259,68 @@ TEST_CASE("malformed CGNS files exit 3 naming the file and the node", "[cgns][cg
     resize_node(field, "/Base/Box/Flow/p", 7);
     cases.push_back({"field_size", field, {"/Base/Box/Flow/p", "counts disagree"}, ""});
   }
+  {
+    // An ADF file whose root node's sub-node table claims 40 entries where the node header
+    // allows 8: the CGNS library's ADF code would read all 40 into a buffer of 8 (a fuzzing
+    // finding: a heap overflow in ADFI_read_sub_node_table). hv refuses it first.
+    HV_CG(cg_set_file_type(CG_FILE_ADF));
+    const std::string adf = write_box(dir + "/adf_table.cgns");
+    HV_CG(cg_set_file_type(CG_FILE_HDF5));
+    std::fstream f(adf, std::ios::in | std::ios::out | std::ios::binary);
+    auto hex = [&](uint64_t at, int digits) {
+      std::string text(size_t(digits), '\0');
+      f.seekg(std::streamoff(at));
+      f.read(text.data(), digits);
+      return std::stoull(text, nullptr, 16);
+    };
+    constexpr uint64_t kRoot = 266;    // the root node header (after file header and free chunks)
+    REQUIRE(hex(kRoot + 76, 8) == 8);  // entries_for_sub_nodes
+    const uint64_t table = hex(kRoot + 84, 8) * 4096 + hex(kRoot + 92, 4);
+    const uint64_t end = table + 16 + 44 * 40;
+    const std::string pointer = fmt::format("{:08X}{:04X}", end / 4096, end % 4096);
+    f.seekp(std::streamoff(table + 4));
+    f.write(pointer.data(), 12);
+    f.close();
+    cases.push_back(
+        {"adf_table", adf, {"ADF node /", "sub-node table of 40 entries", "header says 8"}, ""});
+
+    // A coordinate node that declares 2 billion values in a file of a few KB: hv would size
+    // the mesh by it (the audit of allocations sized by input). In an ADF file of version A
+    // the dimensions are 8 hex digits each, 130 bytes into the node header.
+    HV_CG(cg_set_file_type(CG_FILE_ADF));
+    const std::string dims = write_box(dir + "/adf_dims.cgns");
+    HV_CG(cg_set_file_type(CG_FILE_HDF5));
+    std::ifstream in(dims, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    in.close();
+    const size_t node = bytes.find("NoDeCoordinateX");
+    REQUIRE(node != std::string::npos);
+    bytes.replace(node + 130, 8, "7FFFFFF0");
+    std::ofstream(dims, std::ios::binary | std::ios::trunc) << bytes;
+    // A data chunk longer than its node declares: the library copies all of it into a
+    // buffer of the declared size (a fuzzing finding: a write past a freed buffer).
+    {
+      std::string longer = bytes;
+      longer.replace(node + 130, 8, "0000000C");  // the dimension as written
+      const uint64_t chunk = std::stoull(longer.substr(node + 230, 8), nullptr, 16) * 4096 +
+                             std::stoull(longer.substr(node + 238, 4), nullptr, 16);
+      const uint64_t end = std::stoull(longer.substr(chunk + 4, 8), nullptr, 16) * 4096 +
+                           std::stoull(longer.substr(chunk + 12, 4), nullptr, 16) + 8;
+      longer.replace(chunk + 4, 12, fmt::format("{:08X}{:04X}", end / 4096, end % 4096));
+      const std::string path = dir + "/adf_chunk.cgns";
+      std::ofstream(path, std::ios::binary | std::ios::trunc) << longer;
+      cases.push_back(
+          {"adf_chunk",
+           path,
+           {"/Base/Box/GridCoordinates/CoordinateX", "has a data chunk of 104 bytes", "declare 96"},
+           ""});
+    }
+    cases.push_back({"adf_dims",
+                     dims,
+                     {"/Base/Box/GridCoordinates/CoordinateX", "declares 2147483632 values",
+                      "more than its data can hold"},
+                     ""});
+  }
   for (const Case& c : cases) expect_invalid(c, dir);
 }
 
@@ -278,7 +341,8 @@ TEST_CASE("malformed plotfiles and unpaired series exit 3 naming the file",
     fs::copy(fixture.plotfiles[0], target, fs::copy_options::recursive);
     return target;
   };
-  auto rewrite = [](const std::string& path, const std::function<std::string(const std::string&)>& edit) {
+  auto rewrite = [](const std::string& path,
+                    const std::function<std::string(const std::string&)>& edit) {
     std::ifstream in(path, std::ios::binary);
     std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     in.close();
@@ -303,6 +367,19 @@ TEST_CASE("malformed plotfiles and unpaired series exit 3 naming the file",
     cases.push_back({"box_count",
                      mesh,
                      {p + "/Level_2/Cell_H"},
+                     "--offbody " + p + " " + fixture.plotfiles[1]});
+  }
+  {
+    // A box corner within int32 but past +-2^24: its cell count could overflow (the audit of
+    // allocations sized by input).
+    const std::string p = copy("huge_box");
+    rewrite(p + "/Level_2/Cell_H", [](std::string t) {
+      const size_t at = t.find("((", t.find("(1 0"));
+      return t.insert(at + 2, "-3000000");
+    });
+    cases.push_back({"huge_box",
+                     mesh,
+                     {p + "/Level_2/Cell_H", "is not a cell-centred 3-D box"},
                      "--offbody " + p + " " + fixture.plotfiles[1]});
   }
   {
