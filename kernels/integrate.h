@@ -80,6 +80,17 @@ HV_HOST_DEVICE inline ShadeTerms shade_terms(const ShadeParams& shade, const Vec
   return terms;
 }
 
+// exp(-x) for 0 <= x <= kMaxPieceDepth (with some rounding over it): the degree-6 Taylor
+// polynomial, whose error x^7 / 7! is below 1.3e-8 there (2e-8 relative, under one float ulp
+// of the result). The sub-pieces of integrate_linear_piece have at most that optical depth, so
+// their transmittances take six fused multiply-adds instead of a call of the exponential (12 %
+// of a CPU frame of the AMR march; bench/NOTES.md, issue 17).
+HV_HOST_DEVICE inline float exp_neg_small(float x) {
+  constexpr float c2 = 1.0f / 2.0f, c3 = 1.0f / 6.0f, c4 = 1.0f / 24.0f, c5 = 1.0f / 120.0f;
+  constexpr float c6 = 1.0f / 720.0f;
+  return 1.0f - x * (1.0f - x * (c2 - x * (c3 - x * (c4 - x * (c5 - x * c6)))));
+}
+
 // Adds a piece of optical depth `depth` and premultiplied colour `color` (relative to the piece's
 // start) that begins at ray distance t0 and has length len.
 HV_HOST_DEVICE inline void composite_piece(RayAccum& acc, const Vec3f& color, float piece_trans,
@@ -121,6 +132,9 @@ HV_HOST_DEVICE inline void integrate_linear_piece(const Vec4f& a, const Vec4f& b
   if (!(depth > 0.0f)) return;  // no extinction: no emission either
   int subs = static_cast<int>(std::ceil(depth / kMaxPieceDepth));
   subs = clamp_to(subs, 1, kMaxSubPieces);
+  // Every sub-piece within kMaxPieceDepth (all but pieces deeper than the sub-piece bound
+  // allows, which are opaque long before their end): the polynomial exponential holds.
+  const bool shallow = depth <= kMaxPieceDepth * static_cast<float>(kMaxSubPieces);
   // Gauss-Legendre nodes on [0, 1] and weights.
   const float g0 = 0.5f - 0.5f * 0.7745966692414834f, g2 = 0.5f + 0.5f * 0.7745966692414834f;
   const float w_outer = 5.0f / 18.0f, w_mid = 8.0f / 18.0f;
@@ -140,14 +154,16 @@ HV_HOST_DEVICE inline void integrate_linear_piece(const Vec4f& a, const Vec4f& b
       const float u = u0 + (u1 - u0) * v;
       const float x = v * h;
       const float tau = ta + (tb - ta) * v;
-      const float trans = std::exp(-(ta * x + 0.5f * (tb - ta) * x * v));
+      const float arg = ta * x + 0.5f * (tb - ta) * x * v;
+      const float trans = shallow ? exp_neg_small(arg) : std::exp(-arg);
       const float d = sa.diffuse + (sb.diffuse - sa.diffuse) * u;
       const float spec = sa.specular + (sb.specular - sa.specular) * u;
       const float r = a.x + (b.x - a.x) * u, g = a.y + (b.y - a.y) * u, bl = a.z + (b.z - a.z) * u;
       const float wgt = weights[q] * h * tau * trans;
       sum += Vec3f{r * d + spec, g * d + spec, bl * d + spec} * wgt;
     }
-    const float piece_trans = std::exp(-0.5f * (ta + tb) * h);
+    const float piece_depth = 0.5f * (ta + tb) * h;
+    const float piece_trans = shallow ? exp_neg_small(piece_depth) : std::exp(-piece_depth);
     composite_piece(acc, sum, piece_trans, t0 + u0 * len, h);
   }
 }
@@ -176,15 +192,23 @@ HV_HOST_DEVICE inline bool integrate_segment(const RenderParams& params, float s
   float u_prev = 0.0f;
   Vec4f e_prev = tf_lookup(tf, s0);
   ShadeTerms sh_prev = sh0;
-  // Table entries strictly inside (lo, hi), visited in ray order.
+  // Table entries strictly inside (lo, hi), visited in ray order; with the table's breaks known,
+  // only those among them where the function bends (the others lie on the line of their piece).
   const int first = max_of(static_cast<int>(std::floor(lo)) + 1, 0);
   const int end = min_of(static_cast<int>(std::ceil(hi)) - 1, static_cast<int>(last));
-  const int knots = end >= first ? end - first + 1 : 0;
+  int knot_lo = first, knots = end >= first ? end - first + 1 : 0;
+  const bool by_breaks = !tf.breaks.empty() && knots > 0;
+  if (by_breaks) {
+    const int below_first = tf.break_below[first];
+    knot_lo = tf.breaks[below_first] == first ? below_first : below_first + 1;
+    knots = max_of(tf.break_below[end] - knot_lo + 1, 0);
+  }
   for (int k = 0; k <= knots && acc.transmittance > kNegligibleTransmittance; ++k) {
     float u_next = 1.0f;
     Vec4f e_next;
     if (k < knots) {
-      const int knot = dx > 0.0f ? first + k : end - k;
+      const int i = dx > 0.0f ? knot_lo + k : knot_lo + knots - 1 - k;
+      const int knot = by_breaks ? tf.breaks[i] : i;
       u_next = clamp_to((static_cast<float>(knot) - x0) / dx, u_prev, 1.0f);
       e_next = tf.entries[knot];
     } else {

@@ -55,6 +55,13 @@ struct TfView {
   // defaults claim no such range.
   float clear_below = -3.0e38f;
   float clear_above = 3.0e38f;
+  // The entries where the table's piecewise-linear function bends (lib/render/preintegration.cpp,
+  // find_tf_breaks): ascending, the first entry and the last included; between two consecutive
+  // breaks every entry lies on the line through them, so a segment is cut only at breaks
+  // (integrate_segment). break_below[i] is the index in `breaks` of the last break <= entry i.
+  // Empty: every entry is a break.
+  Span<const int32_t> breaks;
+  Span<const int32_t> break_below;
 };
 
 // Constant-step pre-integration (docs/rendering.md): inside one AMR patch the march steps by

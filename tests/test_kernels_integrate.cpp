@@ -391,3 +391,80 @@ TEST_CASE("constant-step table: values outside it are left to the exact integrat
   RayAccum lit;
   CHECK_FALSE(integrate_step_table(unlit, 0, 0.5f, 1.0f, {0.3f, 0}, {1, 0.2f}, 0.0f, 0.5f, lit));
 }
+
+TEST_CASE("exp_neg_small: within one float ulp of exp over the sub-pieces' depths",
+          "[kernels][integrate]") {
+  for (int i = 0; i <= 1000; ++i) {
+    const float x = kMaxPieceDepth * 1.01f * float(i) / 1000.0f;
+    const double want = std::exp(-double(x));
+    CHECK(std::fabs(double(exp_neg_small(x)) - want) <= 1.2e-7 * want);
+  }
+}
+
+TEST_CASE("transfer-function breaks: straight runs merge, bends stay", "[kernels][integrate]") {
+  // Two straight runs (a ramp up to entry 6, down to 10) and a curve after it.
+  std::vector<Vec4f> tf;
+  for (int i = 0; i <= 10; ++i) {
+    const float x = i <= 6 ? float(i) : 12.0f - float(i);
+    tf.push_back({0.125f * x, 0.5f, 1.0f - 0.0625f * x, 2.0f * x});
+  }
+  for (int i = 11; i <= 16; ++i) tf.push_back({0.0f, 0.5f, 1.0f, float((i - 10) * (i - 10))});
+  const TfBreaks exact = find_tf_breaks(tf, 0.0f);
+  CHECK(exact.breaks == std::vector<int32_t>{0, 6, 10, 11, 12, 13, 14, 15, 16});
+  REQUIRE(exact.below.size() == tf.size());
+  CHECK(exact.below[0] == 0);
+  CHECK(exact.below[5] == 0);
+  CHECK(exact.below[6] == 1);
+  CHECK(exact.below[9] == 1);
+  CHECK(exact.below[16] == 8);
+  // A tolerance as large as the curve's bend merges it too.
+  CHECK(find_tf_breaks(tf, 0.1f).breaks.size() < exact.breaks.size());
+  // A zigzag: every entry is a break.
+  std::vector<Vec4f> zigzag;
+  for (int i = 0; i < 64; ++i) zigzag.push_back({0.5f, 0.5f, 0.5f, float((i % 2) * (i + 1))});
+  CHECK(find_tf_breaks(zigzag, 1e-5f).breaks.size() == zigzag.size());
+}
+
+TEST_CASE("segments cut at breaks only integrate as those cut at every entry",
+          "[kernels][integrate]") {
+  // A resampled user function: colours and opacity piecewise linear over a few points, then
+  // taken to the display and extinction spaces as sample_transfer_function does (curved), on
+  // 1024 entries.
+  std::vector<Vec4f> tf;
+  for (int i = 0; i < 1024; ++i) {
+    const float u = float(i) / 1023.0f;
+    const float r = u < 0.5f ? 0.2f + 1.2f * u : 0.8f - 0.6f * (u - 0.5f);
+    const float opacity = u < 0.3f ? 0.0f : u < 0.35f ? 8.0f * (u - 0.3f) : 0.4f + 0.3f * u;
+    tf.push_back({r * r, 0.3f, (1.0f - u) * (1.0f - u), -std::log1p(-opacity) / 0.05f});
+  }
+  Table every(tf, 0.0f, 4.0f);
+  const TfBreaks exact = find_tf_breaks(tf, 0.0f);
+  const TfBreaks loose = find_tf_breaks(tf, kDefaultTfTolerance);
+  CHECK(loose.breaks.size() < tf.size() / 2);
+  for (const TfBreaks* b : {&exact, &loose}) {
+    Table cut(tf, 0.0f, 4.0f);
+    cut.params.tf =
+        make_tf_view(cut.entries, 0.0f, 4.0f, make_span(b->breaks), make_span(b->below));
+    REQUIRE(cut.params.tf.breaks.size() == b->breaks.size());
+    uint32_t seed = 7;
+    auto next = [&seed] {
+      seed = seed * 1664525u + 1013904223u;
+      return float(seed >> 8) / float(1u << 24);
+    };
+    for (int n = 0; n < 500; ++n) {
+      const float s0 = -0.5f + 5.0f * next(), s1 = -0.5f + 5.0f * next();
+      const float len = 0.001f + 0.2f * next();
+      const ShadeTerms sh0{0.3f + 0.7f * next(), 0.2f * next()}, sh1{0.3f + 0.7f * next(), 0.0f};
+      RayAccum a, b2;
+      integrate_segment(every.params, s0, s1, sh0, sh1, 0.0f, len, a);
+      integrate_segment(cut.params, s0, s1, sh0, sh1, 0.0f, len, b2);
+      INFO("segment " << s0 << " -> " << s1 << ", length " << len);
+      // Exactly collinear runs: rounding only; the default tolerance: its share of the channel.
+      const double margin = b == &exact ? 2e-6 : 3e-5;
+      CHECK(b2.color.x == Approx(a.color.x).margin(margin));
+      CHECK(b2.color.y == Approx(a.color.y).margin(margin));
+      CHECK(b2.color.z == Approx(a.color.z).margin(margin));
+      CHECK(b2.transmittance == Approx(a.transmittance).margin(margin));
+    }
+  }
+}

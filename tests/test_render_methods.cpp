@@ -286,7 +286,8 @@ TEST_CASE("multi-pass run pass by pass over the image (as the GPU launches it) e
   CHECK(differ == 0);
 
   // The peel bound counts the same rays as bound hits in both launches.
-  RenderParams bounded = whole.prepare(cam, settings).params;
+  const PreparedFrame frame = whole.prepare(cam, settings);  // its spans' storage
+  RenderParams bounded = frame.params;
   bounded.max_walk_steps = 1;  // every ray that peels a layer reaches the bound
   FrameImage a, b;
   make_cpu_backend({Device::cpu, std::nullopt, MultiPassLaunch::one_kernel})

@@ -70,6 +70,7 @@ json frame_recipe(const FrameRecipeInputs& in) {
         {"preintegration", scene.preintegration},
         {"preintegration_table_size", scene.preintegration_table_size},
         {"step_table_size", scene.step_table_size},
+        {"tf_tolerance", scene.tf_tolerance},
         {"reference_step", scene.reference_step}}},
   };
   const Annotations& a = scene.annotations;

@@ -9,9 +9,60 @@
 
 namespace hv {
 
-TfView make_tf_view(const std::vector<Vec4f>& entries, float tf_min, float tf_max) {
+TfBreaks find_tf_breaks(const std::vector<Vec4f>& entries, float tolerance) {
+  TfBreaks out;
+  const int32_t n = static_cast<int32_t>(entries.size());
+  if (n < 2) return out;
+  const auto channel = [](const Vec4f& e, int c) {
+    return c == 0 ? e.x : c == 1 ? e.y : c == 2 ? e.z : e.w;
+  };
+  double tol[4];
+  for (int c = 0; c < 4; ++c) {
+    float largest = 1.0f;
+    for (const Vec4f& e : entries) largest = std::max(largest, std::fabs(channel(e, c)));
+    tol[c] = double(tolerance) * largest;
+  }
+  // Entry k (i < k < j) on the line from entry i to entry j, in every channel.
+  const auto on_line = [&](int32_t i, int32_t j, int32_t k) {
+    const double w = double(k - i) / double(j - i);
+    for (int c = 0; c < 4; ++c) {
+      const double a = channel(entries[size_t(i)], c), b = channel(entries[size_t(j)], c);
+      if (std::fabs(a + (b - a) * w - double(channel(entries[size_t(k)], c))) > tol[c]) {
+        return false;
+      }
+    }
+    return true;
+  };
+  // Greedy runs: from each break the longest stretch whose inner entries all lie on its line.
+  out.breaks.push_back(0);
+  for (int32_t i = 0; i < n - 1;) {
+    int32_t j = i + 1;
+    while (j + 1 < n) {
+      bool straight = true;
+      for (int32_t k = i + 1; k <= j && straight; ++k) straight = on_line(i, j + 1, k);
+      if (!straight) break;
+      ++j;
+    }
+    out.breaks.push_back(j);
+    i = j;
+  }
+  out.below.resize(static_cast<size_t>(n));
+  size_t b = 0;
+  for (int32_t i = 0; i < n; ++i) {
+    while (b + 1 < out.breaks.size() && out.breaks[b + 1] <= i) ++b;
+    out.below[static_cast<size_t>(i)] = static_cast<int32_t>(b);
+  }
+  return out;
+}
+
+TfView make_tf_view(const std::vector<Vec4f>& entries, float tf_min, float tf_max,
+                    Span<const int32_t> breaks, Span<const int32_t> break_below) {
   TfView v;
   v.entries = make_span(entries);
+  if (breaks.size() >= 2 && break_below.size() == entries.size()) {
+    v.breaks = breaks;
+    v.break_below = break_below;
+  }
   v.tf_min = tf_min;
   v.scale = static_cast<float>(entries.size() - 1) / (tf_max - tf_min);
   // Below entry k (k clear, and every entry before it) the lookup blends clear entries only,

@@ -18,9 +18,22 @@ struct TfTable {
   float tf_min = 0.0f, tf_max = 1.0f;
 };
 
+// Where a table's piecewise-linear function bends (TfView::breaks, break_below): entry 0, the
+// last entry, and the ends of the longest runs (greedy, from entry 0) whose inner entries all
+// lie within `tolerance` times each channel's largest magnitude in the table (at least 1) of the
+// line through the run's ends. A segment is then cut at the breaks it crosses instead of at
+// every entry: the table's function changes by at most that much (RenderSettings::tf_tolerance).
+struct TfBreaks {
+  std::vector<int32_t> breaks;
+  std::vector<int32_t> below;
+};
+TfBreaks find_tf_breaks(const std::vector<Vec4f>& entries, float tolerance);
+
 // The kernels' view of a table's entries over [tf_min, tf_max], with the clear ranges at either
-// end (entries of zero extinction) that let the AMR march skip the shading of what cannot show.
-TfView make_tf_view(const std::vector<Vec4f>& entries, float tf_min, float tf_max);
+// end (entries of zero extinction) that let the AMR march skip the shading of what cannot show,
+// and, when given, the table's breaks (find_tf_breaks; without them every entry is one).
+TfView make_tf_view(const std::vector<Vec4f>& entries, float tf_min, float tf_max,
+                    Span<const int32_t> breaks = {}, Span<const int32_t> break_below = {});
 
 // The kernels' table from the settings' transfer function (the scene's sample of its colour map,
 // transfer_function.h sample_transfer_function), resampled to at most preintegration_table_size

@@ -49,7 +49,7 @@ struct StepState {
 // switch, the resolution and the step lengths stay (a movie builds them once).
 struct StepTableCache {
   std::vector<Vec4f> tf_entries;
-  float tf_min = 0, tf_max = 0, lo = 0, hi = 0;
+  float tf_min = 0, tf_max = 0, lo = 0, hi = 0, tf_tolerance = 0;
   int size = 0;
   bool lit = false;
   std::vector<float> steps;
@@ -58,7 +58,8 @@ struct StepTableCache {
 
   bool same(const StepTableCache& o) const {
     return tf_entries == o.tf_entries && tf_min == o.tf_min && tf_max == o.tf_max && lo == o.lo &&
-           hi == o.hi && size == o.size && lit == o.lit && steps == o.steps;
+           hi == o.hi && tf_tolerance == o.tf_tolerance && size == o.size && lit == o.lit &&
+           steps == o.steps;
   }
 };
 
@@ -181,7 +182,14 @@ PreparedFrame Renderer::prepare(const CameraView& camera, const RenderSettings& 
   RenderParams& params = frame.params;
   params.step = step;
   params.camera = camera;
-  params.tf = make_tf_view(frame.tf_entries, table.tf_min, table.tf_max);
+  if (!(settings.tf_tolerance >= 0.0f && settings.tf_tolerance <= 0.1f)) {
+    fail(ExitCode::usage, "tf_tolerance: {} is outside [0, 0.1]", settings.tf_tolerance);
+  }
+  TfBreaks breaks = find_tf_breaks(frame.tf_entries, settings.tf_tolerance);
+  frame.tf_breaks = std::move(breaks.breaks);
+  frame.tf_break_below = std::move(breaks.below);
+  params.tf = make_tf_view(frame.tf_entries, table.tf_min, table.tf_max, make_span(frame.tf_breaks),
+                           make_span(frame.tf_break_below));
   params.preintegration = settings.preintegration ? 1 : 0;
   params.background = settings.background;
   const Lighting& light = settings.lighting;
@@ -256,6 +264,7 @@ void Renderer::prepare_step_tables(PreparedFrame& frame, const RenderSettings& s
   want.tf_entries = frame.tf_entries;
   want.tf_min = tf_min;
   want.tf_max = tf_max;
+  want.tf_tolerance = settings.tf_tolerance;
   // The tables span the transfer function's range and the AMR values' (a segment with an end
   // outside them is integrated exactly).
   want.lo = std::min(tf_min, s.amr_range.lo);

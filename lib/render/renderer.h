@@ -38,6 +38,11 @@ struct Lighting {
 // table set costs 0.1 to 1 s of CPU to build.
 constexpr int kDefaultStepTableSize = 0;
 
+// How far the table's function may leave a straight line before integrate_segment cuts a
+// segment there (RenderSettings::tf_tolerance): a share of each channel's largest magnitude in
+// the table. Measured choice: bench/NOTES.md, issue 17 third part.
+constexpr float kDefaultTfTolerance = 1e-5f;
+
 struct RenderSettings {
   Method method = Method::multi_pass;
   // N >= 2 entries evenly spaced over [tf_min, tf_max] (entry 0 at tf_min, entry N-1 at
@@ -60,6 +65,11 @@ struct RenderSettings {
   // (kernels/render_params.h StepTables, one per step length the frame's patches use); 0: no
   // tables, every AMR segment integrated exactly. Measured choice: docs/rendering.md.
   int step_table_size = kDefaultStepTableSize;
+  // With preintegration: segments are cut only where the table's piecewise-linear function
+  // bends by more than this share of each channel's largest magnitude (find_tf_breaks); entries
+  // between two cuts are taken as on the line through them. 0: cut at every entry not exactly
+  // on that line.
+  float tf_tolerance = kDefaultTfTolerance;
   float reference_step = 0.0f;  // world units; 0: automatic (a fifth of the finest cell)
   Vec4f background{0.0f, 0.0f, 0.0f, 0.0f};  // premultiplied linear RGBA behind the volume
 };
@@ -91,8 +101,9 @@ struct FrameImage {
 struct PreparedFrame {
   RenderParams params;
   Method method = Method::multi_pass;
-  std::vector<Vec4f> tf_entries;     // params.tf.entries
-  std::vector<int32_t> camera_tets;  // params.camera_tets
+  std::vector<Vec4f> tf_entries;                   // params.tf.entries
+  std::vector<int32_t> tf_breaks, tf_break_below;  // params.tf.breaks, break_below
+  std::vector<int32_t> camera_tets;                // params.camera_tets
   // params.step_tables: the tables (shared with the Renderer's cache) and the patches' tables.
   std::shared_ptr<const std::vector<Vec4f>> step_table_planes;
   std::vector<int32_t> patch_table;

@@ -423,7 +423,7 @@ void read_sampling(const SceneReader& r, const toml::table& root, Scene& scene) 
   const std::string p = "sampling";
   r.check_keys(*t, p,
                {"method", "fine_samples_per_voxel", "coarse_samples_per_voxel", "preintegration",
-                "preintegration_table_size", "step_table_size", "reference_step"});
+                "preintegration_table_size", "step_table_size", "tf_tolerance", "reference_step"});
   if (auto m = r.string(*t, "method", p + ".method"))
     scene.method = parse_method(
         *m, fmt::format("{}:{}: {}.method", r.source(), t->get("method")->source().begin.line, p));
@@ -444,6 +444,8 @@ void read_sampling(const SceneReader& r, const toml::table& root, Scene& scene) 
     }
     scene.step_table_size = static_cast<int>(*n);
   }
+  if (auto v = r.number(*t, "tf_tolerance", p + ".tf_tolerance", 0.0, 0.1))
+    scene.tf_tolerance = float(*v);
   if (auto v = r.number(*t, "reference_step", p + ".reference_step", 0.0, 1e30))
     scene.reference_step = float(*v);
 }
@@ -651,6 +653,7 @@ RenderSettings Scene::render_settings(ScalarRange data_range, const Box3f& domai
   s.preintegration = preintegration;
   s.preintegration_table_size = preintegration_table_size;
   s.step_table_size = step_table_size;
+  s.tf_tolerance = tf_tolerance;
   s.reference_step = reference_step;
   // The scene names a straight colour; the renderer composites over a premultiplied one.
   s.background = Vec4f{background.x * background.w, background.y * background.w,

@@ -76,6 +76,7 @@ struct Scene {
   bool preintegration = true;
   int preintegration_table_size = 1024;
   int step_table_size = kDefaultStepTableSize;  // 0: off (RenderSettings::step_table_size)
+  float tf_tolerance = kDefaultTfTolerance;     // RenderSettings::tf_tolerance
   float reference_step = 0.0f;
 
   double frame_rate = 24.0;  // output frames per movie second (camera time = frame / rate)

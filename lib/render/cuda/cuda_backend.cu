@@ -78,6 +78,7 @@ struct CudaState {
   DeviceArray<Vec4f> step_tables;  // uploaded when their generation changes
   uint64_t step_tables_generation = 0;
   DeviceArray<int32_t> patch_table;
+  DeviceArray<int32_t> tf_breaks, tf_break_below;
   DeviceArray<float> depth;
   DeviceArray<MultiPassRay> rays;
   DeviceArray<FrameCounters> counters;
@@ -225,6 +226,10 @@ class CudaBackend final : public Backend {
     }
     s.tf.assign(host_params.tf.entries, s.stream);
     params.tf.entries = s.tf.span();
+    s.tf_breaks.assign(host_params.tf.breaks, s.stream);
+    s.tf_break_below.assign(host_params.tf.break_below, s.stream);
+    params.tf.breaks = s.tf_breaks.span();
+    params.tf.break_below = s.tf_break_below.span();
     if (host_params.step_tables.generation != s.step_tables_generation) {
       s.step_tables.assign(host_params.step_tables.planes, s.stream);
       s.step_tables_generation = host_params.step_tables.generation;
