@@ -32,6 +32,11 @@ MAX_VISIBLE_SHARE = 0.01
 # highest worst-case PSNR over the result sets.
 TIME_TIE = 0.10
 POINT_TABLE = 1024  # the default table (DEFAULTS), through which point samples read the TF
+DEFAULT_TOL = 1e-5  # sampling.tf_tolerance's default (DEFAULTS); results from before it lack it
+
+
+def tol_of(settings):
+    return settings.get("tol", DEFAULT_TOL)
 CASE_ORDER = ("tiny", "small", "large")
 ERROR_SWEEPS = ("default", "amr_sampling", "preintegration", "kd_leaf", "amr_storage")
 METHOD_COLOURS = {"single": "tab:blue", "multi": "tab:orange", "reference": "tab:gray"}
@@ -71,6 +76,8 @@ def describe(config):
     parts.append(f"AMR {s['fine']:g}/{s['coarse']:g}")
     if s["preintegration"]:
         parts.append(f"preint {s['table']}")
+        if tol_of(s) != DEFAULT_TOL:
+            parts.append(f"tolerance {tol_of(s):g}")
     else:  # the table matters to point samples too (every method reads the TF through it)
         parts.append("point samples" + ("" if s["table"] == POINT_TABLE else f" ({s['table']} table)"))
     if config["method"] == "single":
@@ -87,7 +94,7 @@ def configurations(doc):
         if r["sweep"] not in ERROR_SWEEPS or "rmse" not in r:
             continue
         s = r["settings"]
-        key = (r["method"], s["fine"], s["coarse"], s["preintegration"], s["table"],
+        key = (r["method"], s["fine"], s["coarse"], s["preintegration"], s["table"], tol_of(s),
                s["leaf"] if r["method"] == "single" else 0, r.get("amr_storage"))
         groups.setdefault(key, []).append(r)
     configs = []
@@ -122,7 +129,7 @@ def is_default(config, defaults):
     return (s["fine"] == defaults["fine"] and s["coarse"] == defaults["coarse"]
             and s["preintegration"] == defaults["preintegration"]
             and s["table"] == defaults["table"] and s["leaf"] == defaults["leaf"]
-            and not config.get("amr_storage"))
+            and tol_of(s) == tol_of(defaults) and not config.get("amr_storage"))
 
 
 def fastest_on_front(configs, max_visible=1.0):
@@ -228,7 +235,8 @@ def scaling_rows(doc, sweep_names, x_of):
         s = r["settings"]
         if s["fine"] != doc["defaults"]["fine"] or s["table"] != doc["defaults"]["table"] or \
                 s["leaf"] != doc["defaults"]["leaf"] or not s["preintegration"] or \
-                s["coarse"] != doc["defaults"]["coarse"] or r.get("amr_storage"):
+                s["coarse"] != doc["defaults"]["coarse"] or r.get("amr_storage") or \
+                tol_of(s) != tol_of(doc["defaults"]):
             continue
         rows[(r["method"], x_of(r))] = r
     return rows
@@ -366,7 +374,7 @@ def sharp_configurations(doc):
 def config_key(c):
     s = c["settings"]
     return (c["method"], s["fine"], s["coarse"], s["preintegration"],
-            s["table"], s["leaf"] if c["method"] == "single" else 0,
+            s["table"], tol_of(s), s["leaf"] if c["method"] == "single" else 0,
             c.get("amr_storage"))
 
 
@@ -454,7 +462,9 @@ def sharp_chart(doc, configs, path):
         for pre, style, label in ((False, "o--", "point samples"), (True, "s-", f"preint {table}")):
             line = sorted((c for c in configs if c["method"] == method
                            and c["settings"]["preintegration"] == pre
-                           and c["settings"]["table"] == table), key=lambda c: c["ms"])
+                           and c["settings"]["table"] == table
+                           and tol_of(c["settings"]) == tol_of(doc["defaults"])),
+                          key=lambda c: c["ms"])
             if not line:
                 continue
             for axis, y in ((ax, "psnr_db"), (bx, "visible_share")):
@@ -465,13 +475,16 @@ def sharp_chart(doc, configs, path):
                     axis.annotate(f"{c['settings']['fine']:g}/{c['settings']['coarse']:g}",
                                   (c["ms"], scale * c[y]), fontsize=6, textcoords="offset points",
                                   xytext=(3, 4))
-        others = [c for c in configs if c["method"] == method and c["settings"]["table"] != table]
+        others = [c for c in configs if c["method"] == method and (
+            c["settings"]["table"] != table or tol_of(c["settings"]) != tol_of(doc["defaults"]))]
         for axis, y in ((ax, "psnr_db"), (bx, "visible_share")):
             scale = 100.0 if y == "visible_share" else 1.0
             axis.scatter([c["ms"] for c in others], [scale * c[y] for c in others], marker="^",
                          color=colour, s=30, label=f"{method}-pass, other tables (pt: point)")
             for c in others:
                 label = ("pt" if not c["settings"]["preintegration"] else "t") + str(c["settings"]["table"])
+                if tol_of(c["settings"]) != tol_of(doc["defaults"]):
+                    label += f" e{tol_of(c['settings']):g}"
                 axis.annotate(label, (c["ms"], scale * c[y]), fontsize=6,
                               textcoords="offset points", xytext=(3, -9))
     ax.axhline(MIN_PSNR_DB, color="tab:red", linestyle=":", linewidth=1)
@@ -547,7 +560,8 @@ def write_sharp(doc, docs, smooth_doc=None):
         by_rate = {}
         for c in configs:
             s = c["settings"]
-            if c["method"] == method and s["table"] == table:
+            if c["method"] == method and s["table"] == table and \
+                    tol_of(s) == tol_of(doc["defaults"]):
                 by_rate.setdefault((s["fine"], s["coarse"]), {})[s["preintegration"]] = c
         for (fine, coarse), pair in sorted(by_rate.items()):
             if len(pair) != 2:
