@@ -22,26 +22,28 @@ TfBreaks find_tf_breaks(const std::vector<Vec4f>& entries, float tolerance) {
     for (const Vec4f& e : entries) largest = std::max(largest, std::fabs(channel(e, c)));
     tol[c] = double(tolerance) * largest;
   }
-  // Entry k (i < k < j) on the line from entry i to entry j, in every channel.
-  const auto on_line = [&](int32_t i, int32_t j, int32_t k) {
-    const double w = double(k - i) / double(j - i);
-    for (int c = 0; c < 4; ++c) {
-      const double a = channel(entries[size_t(i)], c), b = channel(entries[size_t(j)], c);
-      if (std::fabs(a + (b - a) * w - double(channel(entries[size_t(k)], c))) > tol[c]) {
-        return false;
-      }
-    }
-    return true;
-  };
-  // Greedy runs: from each break the longest stretch whose inner entries all lie on its line.
+  // Greedy runs: from each break the longest stretch whose inner entries all lie within the
+  // tolerance of the line through its ends. For a run from entry i, entry k holds the line's
+  // slope m (per index) to [(e_k - e_i - tol) / (k - i), (e_k - e_i + tol) / (k - i)], so the
+  // inner entries so far leave an interval of slopes, and end j qualifies when (e_j - e_i) /
+  // (j - i) lies in it: one pass over the table.
   out.breaks.push_back(0);
   for (int32_t i = 0; i < n - 1;) {
+    double lo[4], hi[4];
+    for (int c = 0; c < 4; ++c) lo[c] = -INFINITY, hi[c] = INFINITY;
     int32_t j = i + 1;
-    while (j + 1 < n) {
+    for (; j + 1 < n; ++j) {
+      // Entry j becomes an inner entry; does j + 1 still end a straight run?
       bool straight = true;
-      for (int32_t k = i + 1; k <= j && straight; ++k) straight = on_line(i, j + 1, k);
+      for (int c = 0; c < 4; ++c) {
+        const double base = channel(entries[size_t(i)], c);
+        const double dj = double(j - i), dn = double(j + 1 - i);
+        lo[c] = std::max(lo[c], (channel(entries[size_t(j)], c) - base - tol[c]) / dj);
+        hi[c] = std::min(hi[c], (channel(entries[size_t(j)], c) - base + tol[c]) / dj);
+        const double slope = (channel(entries[size_t(j + 1)], c) - base) / dn;
+        straight = straight && slope >= lo[c] && slope <= hi[c];
+      }
       if (!straight) break;
-      ++j;
     }
     out.breaks.push_back(j);
     i = j;
