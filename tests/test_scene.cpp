@@ -293,6 +293,12 @@ TEST_CASE("scene errors name the file, the line and the key", "[scene]") {
              Contains("transfer_function.range: [3, 3] is empty"));
   CHECK_THAT(scene_error("[animation]\nframe_rate = -1\n"),
              Contains("animation.frame_rate: -1 is out of range (0, 1000]"));
+  // Integers past what a double holds exactly are numbers too (a fuzzing finding: they were
+  // read as nothing), alone and in arrays.
+  CHECK_THAT(scene_error("[camera]\nview_angle = 5555555555555555555\n"),
+             Contains("camera.view_angle: ") && Contains("is out of range (0, 180)"));
+  CHECK_THAT(scene_error("[transfer_function]\ncolors = [[0.0, 0.0, 0.2, 5555555555555555555]]\n"),
+             Contains("transfer_function.colors"));
   // Wrong types and shapes.
   CHECK_THAT(scene_error("field = 3\n"), Contains("shot.toml:1: field: expected a string"));
   CHECK_THAT(scene_error("[camera]\nposition = [1, 2]\n"),

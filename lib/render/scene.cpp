@@ -85,10 +85,17 @@ class SceneReader {
     return number_of(node, name, lo, hi, open_lo, open_hi);
   }
 
+  // A TOML number as a double. An integer that a double cannot hold exactly (past 2^53) is
+  // rounded, where toml++'s value<double>() would give nothing (the fuzzer found it).
+  static double as_double(const toml::node& node) {
+    if (const auto* i = node.as_integer()) return static_cast<double>(i->get());
+    return node.as_floating_point()->get();
+  }
+
   double number_of(const toml::node* node, const std::string& name, double lo, double hi,
                    bool open_lo = false, bool open_hi = false) const {
     if (!node->is_number()) error(node, name, "expected a number");
-    const double v = *node->value<double>();
+    const double v = as_double(*node);
     const bool below = open_lo ? !(v > lo) : !(v >= lo);
     const bool above = open_hi ? !(v < hi) : !(v <= hi);
     if (below || above)
@@ -137,7 +144,7 @@ class SceneReader {
     for (size_t i = 0; i < array->size(); ++i) {
       const toml::node& item = (*array)[i];
       if (!item.is_number()) error(&item, fmt::format("{}[{}]", name, i), "expected a number");
-      const double v = *item.value<double>();
+      const double v = as_double(item);
       if (!std::isfinite(v)) error(&item, fmt::format("{}[{}]", name, i), "is not finite");
       values.push_back(v);
     }
