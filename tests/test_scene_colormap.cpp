@@ -86,6 +86,9 @@ TEST_CASE("malformed presets are named errors", "[scene][colormap]") {
   CHECK_THAT(
       colormap_error(R"([{"Name": "X", "RGBPoints": [0, 0, 0, 0], "Points": [0, 2, 0.5, 0]}])"),
       Contains("\"Points\" point 0 has opacity 2 outside [0, 1]"));
+  // A fuzzing finding: a "Name" that is not a string escaped as nlohmann's type error.
+  CHECK_THAT(colormap_error(R"([{"Name": [0.0, 0.23], "RGBPoints": [0, 0, 0, 0]}])"),
+             Contains("map.json: preset 0: \"Name\" is not a string"));
   CHECK_THROWS_WITH(
       parse_paraview_colormap(R"([{"Name": "X", "RGBPoints": [0, 0, 0, 0]}])", "map.json", "Y"),
       Contains("no preset named \"Y\" (it has \"X\")"));

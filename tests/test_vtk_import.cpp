@@ -653,6 +653,16 @@ TEST_CASE("bad data files are refused with exit 3 naming the file", "[vtk_import
         [&] { read_step(series_of("type.vtu"), 0, {}); },
         {"type.vtu", "DataArray 'offsets'", "type 'Inheadt64' is not a VTK XML data type"});
   }
+  SECTION("an appended array without a format attribute") {
+    // VTK reads an array with an offset from the appended data even when its `format` is
+    // missing; the pre-scan took it for ASCII and VTK allocated the 1.3 GB its header claimed
+    // (fuzzing, 2026-12-25: `RangeMformat="appended"` in place of `format="appended"`).
+    std::filesystem::copy_file(
+        std::string(HV_SOURCE_DIR) + "/tests/fuzz/corpus/vtk_xml/regress_offset_without_format.vtu",
+        dir + "no_format.vtu", std::filesystem::copy_options::overwrite_existing);
+    require_invalid([&] { read_step(series_of("no_format.vtu"), 0, {}); },
+                    {"no_format.vtu", "DataArray 'connectivity'"});
+  }
   SECTION("a last cell offset past the connectivity") {
     // VTK sizes the connectivity by the last offset before reading it: every header right,
     // the last offset 2^32 larger (a fuzzed file made VTK allocate 32 GB).

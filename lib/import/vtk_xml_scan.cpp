@@ -445,7 +445,12 @@ void check_vtk_xml_sizes(const VtkXmlFile& file) {
     }
     const std::string array_name = tag.find("Name") ? *tag.find("Name") : std::string("?");
     const std::string where = fmt::format("{}:{}: DataArray '{}'", path, tag.line, array_name);
-    const std::string format = tag.find("format") ? *tag.find("format") : "ascii";
+    // VTK reads a DataArray with an `offset` from the appended data whatever its `format` says
+    // (or when it has none: a fuzzing finding, where the pre-scan took such an array for ASCII and
+    // VTK then allocated what its compression header claimed).
+    const std::string format = tag.find("offset")   ? std::string("appended")
+                               : tag.find("format") ? *tag.find("format")
+                                                    : std::string("ascii");
 
     // Expected bytes: tuples implied by the section times components times the type's size.
     const std::string type = tag.find("type") ? *tag.find("type") : "?";

@@ -257,6 +257,10 @@ ColorMap parse_paraview_colormap(const std::string& json_text, const std::string
   std::vector<std::string> names;
   for (const auto& entry : doc) {
     if (!entry.is_object()) fail(ExitCode::usage, "{}: a preset entry is not an object", source);
+    // (value() would throw nlohmann's type error for a "Name" that is not a string.)
+    const auto entry_field = entry.find("Name");
+    if (entry_field != entry.end() && !entry_field->is_string())
+      fail(ExitCode::usage, "{}: preset {}: \"Name\" is not a string", source, names.size());
     const std::string entry_name = entry.value("Name", std::string());
     names.push_back(entry_name);
     if (!preset && (name.empty() || entry_name == name)) preset = &entry;
